@@ -1,0 +1,160 @@
+"""``load``: the files of a series, read by their format's reader, assembled into one series."""
+
+from __future__ import annotations
+
+import operator
+import os
+from typing import Any, Sequence
+
+from .. import jsonio
+from ..errors import InputError, PhotoPoseError
+from ..model import Model
+from . import assemble, coco, files, mediapipe, numbers, openpose, plain_csv
+from .detect import ALL_EXTENSIONS, EXTENSIONS, sniff
+from .layouts import Layout, layout, model_layout, resolve_model
+from .people import PERSON_MODES
+from .raw import FileResult, Notes
+from .series import KeypointSeries
+
+FORMATS: tuple[str, ...] = ("openpose", "coco", "mediapipe", "csv")
+ON_ERROR = ("stop", "skip")
+SKIPPED = "skipped files"
+
+PathLike = str | os.PathLike
+
+
+def _format_argument(value: Any) -> str:
+    if value != "auto" and value not in FORMATS:
+        raise InputError(f"unknown keypoint format {numbers.describe(value)}; known: auto, {', '.join(FORMATS)}")
+    return value
+
+
+def _person_argument(value: Any) -> int | str:
+    if isinstance(value, str):
+        if value in PERSON_MODES:
+            return value
+    elif not isinstance(value, bool):
+        try:
+            index = operator.index(value)
+        except TypeError:
+            index = -1
+        if index >= 0:
+            return index
+    raise InputError(f"person must be a person index (0, 1, ...), 'largest' or 'confident'; "
+                     f"got {numbers.describe(value)}")
+
+
+def _on_error_argument(value: Any) -> bool:
+    if value not in ON_ERROR:
+        raise InputError(f"on_error must be 'stop' or 'skip', got {numbers.describe(value)}")
+    return value == "skip"
+
+
+def _input_name(path: Any, paths: Sequence[str]) -> str:
+    if isinstance(path, (str, os.PathLike)):
+        return os.fspath(path)
+    return f"{len(paths)} keypoint file(s) from {paths[0]}" if paths else "keypoint files"
+
+
+def detect_format(path: PathLike | Sequence[PathLike]) -> str:
+    """The format of a keypoint file, or of a directory's (or list's) first file in natural order.
+
+    Raises :class:`~core.errors.InputError` naming the file, with the known
+    formats, when it is none of them.
+    """
+    return sniff(files.expand(path, ALL_EXTENSIONS)[0])[0]
+
+
+def _detect(paths: list[str], skip: bool, notes: Notes, what: str) -> tuple[str, int, Any]:
+    """The format of the first readable file: ``(format, its index, its parsed JSON or None)``."""
+    for k, path in enumerate(paths):
+        try:
+            fmt, doc = sniff(path)
+            return fmt, k, doc
+        except PhotoPoseError as exc:
+            if not skip:
+                raise
+            notes.add(SKIPPED, f"skipped: {exc}")
+    raise InputError(f"{what}: no file of a known keypoint format ({len(paths)} skipped)")
+
+
+def _read(fmt: str, path: str, doc: Any, frame: int, image_size: tuple[int, int] | None,
+          csv_model: Model | None) -> FileResult:
+    if fmt == "openpose":
+        return openpose.read(path, doc, frame)
+    if fmt == "coco":
+        return coco.read(path, doc)
+    if fmt == "mediapipe":
+        return mediapipe.read(path, doc, frame, image_size)
+    assert csv_model is not None
+    return plain_csv.read(path, csv_model)
+
+
+def _read_all(fmt: str, paths: list[str], first_doc: Any, image_size: tuple[int, int] | None,
+              csv_model: Model | None, skip: bool, notes: Notes) -> tuple[list[FileResult], str | None]:
+    """Every file's result (a bad one raises, or with ``skip`` is left out) and their common layout."""
+    defaults, by_index = files.frame_numbers(paths)
+    results: list[FileResult] = []
+    found: tuple[str, str] | None = None   # (layout, the file that set it)
+    for k, path in enumerate(paths):
+        try:
+            result = _read(fmt, path, first_doc if k == 0 else None, defaults[k], image_size, csv_model)
+            if result.layout is not None and found is not None and result.layout != found[0]:
+                raise InputError(f"{path}: {layout(result.layout).title} keypoints but {found[1]} has "
+                                 f"{layout(found[0]).title}; one layout per series")
+        except PhotoPoseError as exc:
+            if not skip:
+                raise
+            notes.add(SKIPPED, f"skipped: {exc}")
+            continue
+        if result.layout is not None and found is None:
+            found = (result.layout, path)
+        notes.extend("file warnings", result.warnings)
+        results.append(result)
+    if by_index and any(r.used_name_frame for r in results):
+        notes.add("frame numbers", "not every file name ends in a frame number; frames are numbered "
+                                   "by the files' natural order (0, 1, ...)")
+    return results, found[0] if found else None
+
+
+def load(path: PathLike | Sequence[PathLike], format: str = "auto", model: Model | str | None = None,
+         min_confidence: float | None = None, person: int | str = "largest", on_error: str = "stop",
+         image_size: tuple[int, int] | None = None) -> KeypointSeries:
+    """Load a keypoint series: a file, a directory (its files of the format, natural order) or a list.
+
+    ``format``: ``"auto"`` (from the contents) or one of :data:`FORMATS`.
+    ``model``: None for the format's native preset (``csv``: ``taylor_human``),
+    a preset name or model file, or a :class:`~core.model.Model`.
+    ``min_confidence``: points below it become missing.  ``person``: an index,
+    ``"largest"`` or ``"confident"`` (see :mod:`core.keypoints.people`).
+    ``on_error``: ``"stop"`` raises at the first bad file, ``"skip"`` leaves it
+    out with a warning.  ``image_size``: ``(width, height)`` for normalised
+    coordinates and the outside-the-image check when the files have none.
+    """
+    fmt = _format_argument(format)
+    person_choice = _person_argument(person)
+    skip = _on_error_argument(on_error)
+    threshold = None if min_confidence is None else jsonio.finite_number(min_confidence, "min_confidence")
+    size = numbers.image_size_argument(image_size)
+    target = resolve_model(model, plain_csv.DEFAULT_MODEL) if model is not None or fmt == "csv" else None
+    notes = Notes()
+    from_directory = isinstance(path, (str, os.PathLike)) and os.path.isdir(path)
+    paths = files.expand(path, EXTENSIONS.get(fmt, ALL_EXTENSIONS))
+    what = _input_name(path, paths)
+    first_doc = None
+    if fmt == "auto":
+        fmt, first, first_doc = _detect(paths, skip, notes, what)
+        paths = [p for p in paths[first:] if not from_directory or files.extension(p) in EXTENSIONS[fmt]]
+        if fmt == "csv" and target is None:
+            target = resolve_model(None, plain_csv.DEFAULT_MODEL)
+    results, layout_name = _read_all(fmt, paths, first_doc, size, target, skip, notes)
+    if not results:
+        raise InputError(f"{what}: no file could be read (every one was skipped: {notes.lines()[0]})")
+    if layout_name is None:
+        raise InputError(f"{what}: nobody detected in any frame")
+    chosen: Layout = model_layout(target) if fmt == "csv" and target is not None else layout(layout_name)
+    target = resolve_model(target, chosen.native)
+    frames = [frame for result in results for frame in result.frames]
+    return assemble.build(frames, chosen, target, zeros_missing=any(r.zeros_missing for r in results),
+                          person=person_choice, min_confidence=threshold, image_size=size, skip=skip,
+                          fmt=fmt, notes=notes, what=what)
