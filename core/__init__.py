@@ -12,6 +12,8 @@ from .reconstruct import Reconstruction, parse_points  # noqa: F401
 from .constraints import Constraint, Minimum, closing_constraints, search  # noqa: F401
 from .ranking import Ranked, rank  # noqa: F401
 from .family import Family  # noqa: F401
+from . import keypoints  # noqa: F401  (photo-series importers: keypoints.load, keypoints.from_tracks)
+from .keypoints import KeypointSeries  # noqa: F401
 
 # ``core.reconstruct`` and ``core.family`` stay the modules; their functions are
 # ``core.reconstruct.reconstruct`` and ``core.family.family``.

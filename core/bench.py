@@ -73,3 +73,41 @@ def run(frames: int = 10_000, seed: int = 0) -> str:
     lines.append(f"constraint search (coplanar torso, {len(times)} frames): median "
                  f"{np.median(times) * 1e3:.3f} ms per frame")
     return "\n".join(lines)
+
+
+def _write_openpose_files(folder: str, count: int, rng: np.random.Generator) -> None:
+    """``count`` one-person BODY_25 OpenPose files, as OpenPose names and writes them."""
+    import json
+    import os
+
+    base = rng.uniform(100, 400, (25, 2))
+    for frame in range(count):
+        xy = base + rng.normal(0, 5, (25, 2))
+        values = np.column_stack([xy, rng.uniform(0.3, 1.0, 25)]).round(3).ravel().tolist()
+        doc = {"version": 1.3, "people": [{"person_id": [-1], "pose_keypoints_2d": values,
+                                            "face_keypoints_2d": [], "hand_left_keypoints_2d": [],
+                                            "hand_right_keypoints_2d": []}]}
+        with open(os.path.join(folder, f"video_{frame:012d}_keypoints.json"), "w", encoding="utf-8") as handle:
+            json.dump(doc, handle)
+
+
+def bench_import(count: int = 10_000, seed: int = 0) -> str:
+    """Time ``keypoints.load`` on ``count`` OpenPose BODY_25 files (1 person each) in a temp directory."""
+    import tempfile
+
+    from . import keypoints
+
+    rng = np.random.default_rng(seed)
+    with tempfile.TemporaryDirectory(prefix="photo_pose_import_") as folder:
+        start = time.perf_counter()
+        _write_openpose_files(folder, count, rng)
+        t_write = time.perf_counter() - start
+        t_load, series = _timed(lambda: keypoints.load(folder))
+        t_taylor, _ = _timed(lambda: keypoints.load(folder, model="taylor_human", min_confidence=0.5))
+    return "\n".join([
+        f"python3 -m core bench --import --files {count}", "",
+        f"import {count} OpenPose BODY_25 JSON files (1 person each; writing them took {t_write:.2f} s):",
+        f"  keypoints.load -> body25        {t_load:7.3f} s   {count / t_load:9.0f} files/s   "
+        f"({len(series)} frames x {series.points.shape[1]} joints)",
+        f"  keypoints.load -> taylor_human  {t_taylor:7.3f} s   {count / t_taylor:9.0f} files/s   "
+        "(with min_confidence 0.5)"])

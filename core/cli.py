@@ -1,6 +1,6 @@
 """``python3 -m core``: the core's command line.
 
-Subcommands: ``reconstruct``, ``models``, ``table1``, ``bench``, ``nearends``.
+Subcommands: ``reconstruct``, ``models``, ``table1``, ``bench``, ``nearends``, ``keypoints``.
 Bad input prints one message naming the problem on stderr and exits with
 status 2, printing nothing on stdout.
 """
@@ -103,6 +103,33 @@ def _table1(args: argparse.Namespace) -> str:
                         format_table(persp, "Perspective solver with the true focal length, mean RMS in units:")])
 
 
+def _person(text: str) -> Any:
+    """``--person``: an index or a selection mode."""
+    return int(text) if text.strip().isdigit() else text
+
+
+def _keypoints(args: argparse.Namespace) -> dict[str, Any]:
+    """A JSON summary of a keypoint series (``core.keypoints.load``)."""
+    from . import keypoints
+
+    series = keypoints.load(args.path, format=args.format, model=args.model,
+                            min_confidence=args.min_confidence, person=_person(args.person),
+                            on_error=args.on_error)
+    seen = ~np.isnan(series.points[..., 0])
+    return {"format": series.format, "model": series.model.name, "frames": len(series),
+            "first_frame": int(series.frames[0]), "last_frame": int(series.frames[-1]),
+            "image_size": list(series.image_size) if series.image_size else None,
+            "points": int(seen.sum()), "missing_points": int((~seen).sum()),
+            "joints_seen": {j: int(seen[:, k].sum()) for k, j in enumerate(series.model.observed)},
+            "warnings": list(series.warnings)}
+
+
+def _bench(args: argparse.Namespace) -> str:
+    from . import bench
+
+    return bench.bench_import(args.files) if args.import_ else bench.run(args.frames)
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = _Parser(prog="python3 -m core", description=__doc__.split("\n")[0])
     sub = parser.add_subparsers(dest="command", required=True, parser_class=_Parser)
@@ -124,7 +151,20 @@ def build_parser() -> argparse.ArgumentParser:
     t1.set_defaults(run=_table1)
     bench = sub.add_parser("bench", help="performance figures (prints; never asserts)")
     bench.add_argument("--frames", type=int, default=10_000)
-    bench.set_defaults(run=lambda a: __import__(__package__ + ".bench", fromlist=["run"]).run(a.frames))
+    bench.add_argument("--import", dest="import_", action="store_true",
+                       help="time keypoints.load on --files OpenPose JSON files instead")
+    bench.add_argument("--files", type=int, default=10_000, help="how many files --import writes and loads")
+    bench.set_defaults(run=_bench)
+    kp = sub.add_parser("keypoints", help="load a keypoint series (OpenPose, COCO, MediaPipe, CSV); "
+                                          "print a JSON summary")
+    kp.add_argument("path", help="a keypoint file or a directory of them")
+    kp.add_argument("--format", default="auto", choices=("auto", "openpose", "coco", "mediapipe", "csv"))
+    kp.add_argument("--model", default=None, help="preset name or model file (default: the format's own)")
+    kp.add_argument("--min-confidence", type=float, default=None, help="points below it count as missing")
+    kp.add_argument("--person", default="largest", help="largest (default), confident, or a person index")
+    kp.add_argument("--on-error", choices=("stop", "skip"), default="stop",
+                    help="stop at the first bad file (default) or skip it with a warning")
+    kp.set_defaults(run=_keypoints)
     sub.add_parser("nearends", add_help=False,
                    help="near-end ranking accuracy on a BVH motion capture clip (--bvh FILE; see --help)")
     return parser
