@@ -112,7 +112,7 @@ def _frame_numbers(images: list[dict], path: str, warnings: list[str]) -> list[i
     named = [trailing_number(im["name"]) if im["name"] else None for im in images]
     if images and all(n is not None for n in named) and len(set(named)) == len(named):
         return [int(n) for n in named]  # type: ignore[arg-type]
-    if any(n is not None for n in named):
+    if images:
         warnings.append(f"{path}: not every image file_name ends in a distinct frame number; "
                         "frames are numbered by image id order (0, 1, ...)")
     return list(range(len(images)))
