@@ -426,8 +426,8 @@ def test_coco_several_people_per_image_are_tracked(tmp_path):
     big = {n: (200 + 10 * (k % 4), 200 + 10 * (k // 4), 2) for k, n in enumerate(COCO17)}
     small = {n: (20 + (k % 4), 20 + (k // 4), 2) for k, n in enumerate(COCO17)}
     moved = {n: (x + 2, y, v) for n, (x, y, v) in big.items()}
-    annotations = [{"image_id": 10, "keypoints": gt_keypoints(small)}, {"image_id": 10, "keypoints": gt_keypoints(big)},
-                   {"image_id": 11, "keypoints": gt_keypoints(moved)}, {"image_id": 11, "keypoints": gt_keypoints(small)}]
+    annotations = [{"image_id": image, "keypoints": gt_keypoints(person)}
+                   for image, person in ((10, small), (10, big), (11, moved), (11, small))]
     path = tmp_path / "gt.json"
     path.write_text(json.dumps(coco_doc(images, annotations)))
     series = keypoints.load(path)
@@ -775,6 +775,17 @@ def test_series_arrays_are_read_only_and_feed_parse_points(tmp_path):
     points = series.frame_points(0)
     assert points["left_hand"] == [4.0, 5.0, 0.25] and points["left_shoulder"] is None
     np.testing.assert_array_equal(parse_points(series.model, points), series.points[0])
+
+
+def test_series_built_directly_copies_and_checks_its_arrays():
+    model = load_model("taylor_human")
+    points = np.zeros((2, 12, 2))
+    series = keypoints.KeypointSeries(model, [4, 9], points, np.ones((2, 12)), None, ["a", "b"], "custom", [])
+    assert series.frames.dtype == np.int64 and points.flags.writeable and not series.points.flags.writeable
+    with pytest.raises(InputError, match="do not fit"):
+        keypoints.KeypointSeries(model, [4], points, np.ones((2, 12)), None, ["a"], "custom", ())
+    with pytest.raises(InputError, match="strictly increasing"):
+        keypoints.KeypointSeries(model, [4, 4], points, np.ones((2, 12)), None, ["a", "b"], "custom", ())
 
 
 def test_detect_format_of_directories_and_files(tmp_path):

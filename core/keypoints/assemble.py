@@ -143,8 +143,7 @@ def finalize(model: Model, frames: Sequence[int], sources: Sequence[str], wheres
                          f"({len(values)} frame(s) read; see the thresholds and the image size)")
     values = values[keep]
     _gaps(numbers[keep], notes)
-    return KeypointSeries(model, numbers[keep], np.ascontiguousarray(values[..., :2]),
-                          np.ascontiguousarray(values[..., 2]), size,
+    return KeypointSeries(model, numbers[keep], values[..., :2], values[..., 2], size,
                           tuple(s for s, k in zip(sources, keep) if k), fmt, notes.lines())
 
 

@@ -59,8 +59,8 @@ def row_size(table: Table, line: int, cells: list[str], columns: tuple[int, int]
     if not width and not height:
         return None
     where = f"{table.path}:{line}"
-    return numbers.image_size(numbers.text_frame_number(width, f"{where}: image width"),
-                              numbers.text_frame_number(height, f"{where}: image height"), where)
+    return numbers.image_size(numbers.text_integer(width, f"{where}: image width"),
+                              numbers.text_integer(height, f"{where}: image height"), where)
 
 
 def read(path: str) -> Table:

@@ -56,7 +56,7 @@ def _person_number(table: csvtable.Table, cells: list[str], where: str) -> int:
     text = csvtable.cell(cells, table.column("person")).strip()
     if not text:
         return 0
-    number = numbers.text_frame_number(text, f"{where}: person")
+    number = numbers.text_integer(text, f"{where}: person")
     if number < 0:
         raise InputError(f"{where}: person {number} is negative")
     return number

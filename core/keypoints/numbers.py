@@ -100,16 +100,21 @@ def frame_number(value: Any, what: str) -> int:
     return number
 
 
+def text_integer(text: str, what: str) -> int:
+    """A CSV cell as a whole number that fits int64 (a frame, a person, an image size)."""
+    text = text.strip()
+    try:
+        value = int(text) if len(text) <= 20 else None
+    except ValueError:
+        value = None
+    if value is None or abs(value) > INT64_MAX:
+        raise InputError(f"{what} is {describe(text)}, not a whole number")
+    return value
+
+
 def text_frame_number(text: str, what: str) -> int:
     """A CSV cell as a frame number."""
-    text = text.strip()
-    if len(text) > 20:
-        raise InputError(f"{what} is {text[:40]!r}..., not a frame number")
-    try:
-        value = int(text)
-    except ValueError:
-        raise InputError(f"{what} is {text!r}, not an integer frame number") from None
-    return frame_number(value, what)
+    return frame_number(text_integer(text, what), what)
 
 
 def image_size(width: Any, height: Any, what: str) -> tuple[int, int]:

@@ -33,6 +33,12 @@ class KeypointSeries:
     warnings: tuple[str, ...]
 
     def __post_init__(self) -> None:
+        setter = object.__setattr__  # own read-only copies: the caller's arrays stay as they were
+        setter(self, "frames", np.array(self.frames, dtype=np.int64).reshape(-1))
+        setter(self, "points", np.array(self.points, dtype=float))
+        setter(self, "confidence", np.array(self.confidence, dtype=float))
+        setter(self, "sources", tuple(self.sources))
+        setter(self, "warnings", tuple(self.warnings))
         n, count = len(self.frames), len(self.model.observed)
         if self.points.shape != (n, count, 2) or self.confidence.shape != (n, count) or len(self.sources) != n:
             raise InputError(f"KeypointSeries: points {self.points.shape}, confidence {self.confidence.shape} "
