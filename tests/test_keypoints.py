@@ -249,10 +249,28 @@ def test_truncated_json_names_file_and_line(tmp_path):
 def test_skip_with_every_file_bad_is_an_error(tmp_path):
     op_name(tmp_path, 0).write_text("{")
     op_name(tmp_path, 1).write_text('{"people": 3}')
-    with pytest.raises(InputError, match="no file"):
+    with pytest.raises(InputError, match="none of its 2 .json/.csv files is keypoints of a known format"):
         keypoints.load(tmp_path, on_error="skip")
-    with pytest.raises(InputError, match="no file"):
+    with pytest.raises(InputError, match="no file could be read"):
         keypoints.load(tmp_path, format="openpose", on_error="skip")
+    with pytest.raises(InputError, match="no file of a known keypoint format"):
+        keypoints.load([op_name(tmp_path, 0)], on_error="skip")
+
+
+def test_a_directory_leaves_out_files_of_another_format(tmp_path):
+    truth = tmp_path / "truth.json"
+    truth.write_text(json.dumps({"frames": [0, 1], "model": "taylor_human"}))  # sorts before walk_*
+    (tmp_path / "zz_points.csv").write_text("frame,joint,u,v\n0,left_hand,1,2\n")
+    for frame in (4, 5):
+        write_openpose(tmp_path / f"walk_{frame:012d}_keypoints.json", [{"nose": (frame, 1, 1)}])
+    assert keypoints.detect_format(tmp_path) == "openpose"
+    for fmt in ("auto", "openpose"):
+        series = keypoints.load(tmp_path, format=fmt)
+        assert series.frames.tolist() == [4, 5]  # the other files do not force index numbering
+        assert any(str(truth) in w and "ignored" in w for w in series.warnings)
+    assert not any("zz_points.csv" in w for w in keypoints.load(tmp_path).warnings)  # not an OpenPose extension
+    with pytest.raises(InputError, match="not OpenPose JSON"):  # a list names its files: each must fit
+        keypoints.load([tmp_path / "walk_000000000004_keypoints.json", truth], format="openpose")
 
 
 @pytest.mark.parametrize("count", [74, 45, 0, 76])

@@ -1,7 +1,9 @@
 """Keypoint importers for photo series: OpenPose, COCO, MediaPipe Pose, plain CSV, and 2D tracks.
 
 ``load(path)`` reads a file, a directory (its files of the format, in natural
-order: ``frame_2`` before ``frame_10``) or a list of files into a
+order: ``frame_2`` before ``frame_10``; well-formed files of another kind, such
+as a ``truth.json`` beside OpenPose output, are left out with a warning) or a
+list of files (each must be of the format) into a
 :class:`KeypointSeries` mapped onto a model's observed joints: pixels, top-left
 origin, v down, NaN for missing.  ``detect_format(path)`` tells the format from
 the contents; ``from_tracks`` builds a series from Blender Movie Clip tracks.

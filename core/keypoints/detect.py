@@ -33,17 +33,26 @@ def classify_json(doc: Any) -> str | None:
             return "openpose"
         if "annotations" in doc:
             return "coco"
-        if any(k in doc for k in ("frames", "landmarks", "pose_landmarks")):
+        if any(k in doc for k in _LANDMARK_KEYS) or (
+                isinstance(doc.get("frames"), list) and all(map(_mediapipe_frame, doc["frames"][:1]))):
             return "mediapipe"
         return None
     if isinstance(doc, list) and doc:
         first = doc[0]
         if isinstance(first, dict) and "image_id" in first and "keypoints" in first:
             return "coco"
-        if isinstance(first, list) or (isinstance(first, dict) and (
-                "x" in first or any(k in first for k in ("landmarks", "pose_landmarks")))):
+        if _mediapipe_frame(first):
             return "mediapipe"
     return None
+
+
+_LANDMARK_KEYS = ("landmarks", "pose_landmarks")
+
+
+def _mediapipe_frame(value: Any) -> bool:
+    """A MediaPipe frame (a landmark list, a frame object) or a landmark, by its outside."""
+    return isinstance(value, list) or (isinstance(value, dict) and (
+        "x" in value or any(k in value for k in _LANDMARK_KEYS)))
 
 
 def classify_header(line: str) -> str | None:
@@ -60,16 +69,22 @@ def classify_header(line: str) -> str | None:
     return None
 
 
-def sniff(path: str) -> tuple[str, Any]:
-    """``(format, parsed JSON or None)`` for one file; InputError naming the file when unknown."""
+def identify(path: str) -> tuple[str | None, Any, bool]:
+    """``(format or None, parsed JSON or None, whether the file is JSON)`` for one file.
+
+    Malformed JSON raises (JSONFormatError naming file, line and column).
+    """
     ext = extension(path)
     if ext == ".json" or (ext != ".csv" and read_text(path).lstrip()[:1] in ("{", "[")):
         doc = jsonio.load(path)
-        found = classify_json(doc)
-        if found is None:
-            raise unknown(path, "a JSON document of no known shape")
-        return found, doc
-    found = classify_header(header_line(path))
+        return classify_json(doc), doc, True
+    return classify_header(header_line(path)), None, False
+
+
+def sniff(path: str) -> tuple[str, Any]:
+    """``(format, parsed JSON or None)`` for one file; InputError naming the file when unknown."""
+    found, doc, is_json = identify(path)
     if found is None:
-        raise unknown(path, "not JSON, and no known CSV header line")
-    return found, None
+        raise unknown(path, "a JSON document of no known shape" if is_json
+                      else "not JSON, and no known CSV header line")
+    return found, doc

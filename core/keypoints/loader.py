@@ -10,7 +10,7 @@ from .. import jsonio
 from ..errors import InputError, PhotoPoseError
 from ..model import Model
 from . import assemble, coco, files, mediapipe, numbers, openpose, plain_csv
-from .detect import ALL_EXTENSIONS, EXTENSIONS, sniff
+from .detect import ALL_EXTENSIONS, EXTENSIONS, identify, sniff, unknown
 from .layouts import Layout, layout, model_layout, resolve_model
 from .people import PERSON_MODES
 from .raw import FileResult, Notes
@@ -19,6 +19,7 @@ from .series import KeypointSeries
 FORMATS: tuple[str, ...] = ("openpose", "coco", "mediapipe", "csv")
 ON_ERROR = ("stop", "skip")
 SKIPPED = "skipped files"
+IGNORED = "files of another format"
 
 PathLike = str | os.PathLike
 
@@ -57,24 +58,39 @@ def _input_name(path: Any, paths: Sequence[str]) -> str:
 
 
 def detect_format(path: PathLike | Sequence[PathLike]) -> str:
-    """The format of a keypoint file, or of a directory's (or list's) first file in natural order.
+    """The format of a keypoint file; of a list's first file; of a directory's first file (in
+    natural order) that is of a known format.
 
-    Raises :class:`~core.errors.InputError` naming the file, with the known
-    formats, when it is none of them.
+    Raises :class:`~core.errors.InputError` naming the path, with the known
+    formats, when there is none (malformed JSON: :class:`~core.errors.JSONFormatError`).
     """
-    return sniff(files.expand(path, ALL_EXTENSIONS)[0])[0]
+    paths = files.expand(path, ALL_EXTENSIONS)
+    if isinstance(path, (str, os.PathLike)) and os.path.isdir(path):
+        return _detect(paths, False, Notes(), os.fspath(path), True)[0]
+    return sniff(paths[0])[0]
 
 
-def _detect(paths: list[str], skip: bool, notes: Notes, what: str) -> tuple[str, int, Any]:
-    """The format of the first readable file: ``(format, its index, its parsed JSON or None)``."""
+def _detect(paths: list[str], skip: bool, notes: Notes, what: str, directory: bool) -> tuple[str, int, Any]:
+    """The format of the first file of a known format: ``(format, its index, its parsed JSON or None)``.
+
+    In a directory, files of no known format are passed over (and later
+    ignored); elsewhere the first file must be of one.
+    """
     for k, path in enumerate(paths):
         try:
-            fmt, doc = sniff(path)
-            return fmt, k, doc
+            if not directory:
+                found, doc = sniff(path)
+                return found, k, doc
+            found, doc, _ = identify(path)
+            if found is not None:
+                return found, k, doc
+            notes.add(IGNORED, f"{path}: not keypoints of a known format; ignored")
         except PhotoPoseError as exc:
             if not skip:
                 raise
             notes.add(SKIPPED, f"skipped: {exc}")
+    if directory:
+        raise unknown(what, f"none of its {len(paths)} .json/.csv files is keypoints of a known format")
     raise InputError(f"{what}: no file of a known keypoint format ({len(paths)} skipped)")
 
 
@@ -90,15 +106,41 @@ def _read(fmt: str, path: str, doc: Any, frame: int, image_size: tuple[int, int]
     return plain_csv.read(path, csv_model)
 
 
-def _read_all(fmt: str, paths: list[str], first_doc: Any, image_size: tuple[int, int] | None,
+def _of_format(fmt: str, paths: list[str], first_doc: Any, first_identified: bool, skip: bool,
+               notes: Notes) -> list[tuple[str, Any]]:
+    """A directory's files of ``fmt`` with their parsed JSON (None for CSV); the others left out
+    with a warning (``first_identified``: the first file is known to be of ``fmt``, its JSON ``first_doc``)."""
+    out: list[tuple[str, Any]] = []
+    for k, path in enumerate(paths):
+        if k == 0 and first_identified:
+            out.append((path, first_doc))
+            continue
+        try:
+            kind, doc, _ = identify(path)
+        except PhotoPoseError as exc:
+            if not skip:
+                raise
+            notes.add(SKIPPED, f"skipped: {exc}")
+            continue
+        if kind != fmt:
+            notes.add(IGNORED, f"{path}: not {fmt} keypoints ({kind or 'no known format'}); ignored")
+            continue
+        out.append((path, doc))
+    return out
+
+
+def _read_all(fmt: str, inputs: list[tuple[str, Any]], image_size: tuple[int, int] | None,
               csv_model: Model | None, skip: bool, notes: Notes) -> tuple[list[FileResult], str | None]:
-    """Every file's result (a bad one raises, or with ``skip`` is left out) and their common layout."""
-    defaults, by_index = files.frame_numbers(paths)
+    """Every file's result (a bad one raises, or with ``skip`` is left out) and their common layout.
+
+    ``inputs``: the files with their parsed JSON when already read (else None).
+    """
+    defaults, by_index = files.frame_numbers([path for path, _ in inputs])
     results: list[FileResult] = []
     found: tuple[str, str] | None = None   # (layout, the file that set it)
-    for k, path in enumerate(paths):
+    for k, (path, doc) in enumerate(inputs):
         try:
-            result = _read(fmt, path, first_doc if k == 0 else None, defaults[k], image_size, csv_model)
+            result = _read(fmt, path, doc, defaults[k], image_size, csv_model)
             if result.layout is not None and found is not None and result.layout != found[0]:
                 raise InputError(f"{path}: {layout(result.layout).title} keypoints but {found[1]} has "
                                  f"{layout(found[0]).title}; one layout per series")
@@ -141,15 +183,21 @@ def load(path: PathLike | Sequence[PathLike], format: str = "auto", model: Model
     from_directory = isinstance(path, (str, os.PathLike)) and os.path.isdir(path)
     paths = files.expand(path, EXTENSIONS.get(fmt, ALL_EXTENSIONS))
     what = _input_name(path, paths)
-    first_doc = None
+    first_doc, identified = None, False
     if fmt == "auto":
-        fmt, first, first_doc = _detect(paths, skip, notes, what)
+        fmt, first, first_doc = _detect(paths, skip, notes, what, from_directory)
         paths = [p for p in paths[first:] if not from_directory or files.extension(p) in EXTENSIONS[fmt]]
+        identified = True
         if fmt == "csv" and target is None:
             target = resolve_model(None, plain_csv.DEFAULT_MODEL)
-    results, layout_name = _read_all(fmt, paths, first_doc, size, target, skip, notes)
+    if from_directory:
+        inputs = _of_format(fmt, paths, first_doc, identified, skip, notes)
+    else:
+        inputs = [(p, first_doc if k == 0 else None) for k, p in enumerate(paths)]
+    results, layout_name = _read_all(fmt, inputs, size, target, skip, notes)
     if not results:
-        raise InputError(f"{what}: no file could be read (every one was skipped: {notes.lines()[0]})")
+        first = notes.lines()[0] if notes.lines() else "none given"
+        raise InputError(f"{what}: no file could be read (the first problem: {first})")
     if layout_name is None:
         raise InputError(f"{what}: nobody detected in any frame")
     chosen: Layout = model_layout(target) if fmt == "csv" and target is not None else layout(layout_name)
