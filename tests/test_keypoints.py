@@ -820,6 +820,17 @@ def test_detect_format_of_directories_and_files(tmp_path):
     assert keypoints.detect_format(other / "b.dat") == "mediapipe"
 
 
+def test_the_walk_sample_series_loads():
+    folder = ROOT / "samples" / "walk"
+    if not (folder / "truth.json").exists():
+        pytest.skip("samples/walk is not in this checkout")
+    series = keypoints.load(folder, model="taylor_human", image_size=(480, 480))
+    count = len(list(folder.glob("walk_*_keypoints.json")))
+    assert series.frames.tolist() == list(range(count)) and series.format == "openpose"
+    assert any("truth.json" in w and "ignored" in w for w in series.warnings)
+    assert not any("outside" in w for w in series.warnings)
+
+
 # ====================================================================== command line and bench
 def run_cli(*args):
     return subprocess.run([sys.executable, "-m", "core", *args], cwd=ROOT, capture_output=True, text=True)
