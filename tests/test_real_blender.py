@@ -1,23 +1,41 @@
-"""The extension in a real Blender binary: Debian trixie's Blender 4.3.2 in a cached
-debootstrap root (``tools/blender_root.sh``), or the binary named by ``$BLENDER``.
+"""The extension in real Blender binaries, each in a cached debootstrap root
+(``tools/blender_root.sh``), or the one binary named by ``$BLENDER`` instead of both:
+
+* ``trixie``: Debian trixie's Blender 4.3.2 (required: its failure fails the suite);
+* ``sid``: Debian sid's Blender 5.2.2 LTS, with numpy 2.x and Python 3.14 (optional: when sid's
+  Blender does not install today, the stage says so on stderr and in the test output and goes on
+  with trixie alone).
+
+In each:
 
 * Blender's own ``--command extension validate`` and ``build`` on the source;
-* the single-photo end to end, headless (``blender -b``), with the same checks as bpy's;
+* the single-photo end to end, headless (``blender -b``), with the same checks as bpy's: once
+  installed by the harness, once installed as a user does (``--command extension install-file -r
+  user_default``) and found enabled as ``bl_ext.user_default.photo_pose`` by the next Blender;
 * undo in a real window under Xvfb (bpy as a module has no window, so no undo);
-* the place_joints tool driven by real mouse clicks (xdotool) through the camera view.
+* the real UI driven with xdotool: joints placed with clicks through the camera view (one
+  skipped with a right click), the sidebar's own buttons clicked (Auto Near Ends, Create Rig),
+  the view turned to the side with Numpad 3 and framed on the rig (clicked to select it), a row
+  of the segment list clicked and its flip arrow clicked, and the ``s`` field dragged with the
+  mouse, with a screenshot after each step (kept in ``out/screenshots/<binary>/``).
 
-Without root (for the debootstrap root) and without ``$BLENDER`` this stage is skipped,
-saying so loudly.
+Every Blender runs in its own session (process group); whatever is left of it (Blender, Xvfb,
+the driver) is killed by id when the run ends, and the root's mounts are undone, even when a
+step fails.  Without root (for the debootstrap roots) and without ``$BLENDER`` this stage is
+skipped, saying so loudly.
 """
 
 from __future__ import annotations
 
 import json
 import os
+import random
 import shutil
+import signal
 import subprocess
-import sys
+import time
 import uuid
+import warnings
 from pathlib import Path
 
 import pytest
@@ -27,21 +45,88 @@ from test_in_blender import check_single_photo
 ROOT = Path(__file__).resolve().parent.parent
 SAMPLE = ROOT / "samples" / "taylor_pose.json"
 LOCAL = os.environ.get("BLENDER")
+TARGETS = ["local"] if LOCAL else ["trixie", "sid"]
+OPTIONAL = {"sid"}          # may be uninstallable on a given day; trixie may not
+SCRIPTS = ("harness.py", "e2e_single_photo.py", "e2e_installed.py", "gui_undo.py", "fake_layout.py",
+           "gui_clicks.py", "gui_locate.py", "gui_drive.py", "gui_clicks.sh")
+RUN_TIMEOUT = 300           # seconds for one Blender run (a loaded 2-core machine)
+
+
+def loud(request, message: str) -> None:
+    """Say it where a person running the suite sees it, whatever pytest captures."""
+    reporter = request.config.pluginmanager.get_plugin("terminalreporter")
+    if reporter is not None:
+        reporter.write_line("")
+        reporter.write_line(message, yellow=True, bold=True)
+    warnings.warn(message, UserWarning, stacklevel=2)
+
+
+def _session_members(sid: int) -> list[int]:
+    """The processes of session ``sid`` (every process one run started, unless it left it)."""
+    members = []
+    for entry in Path("/proc").iterdir():
+        if not entry.name.isdigit():
+            continue
+        try:
+            stat = (entry / "stat").read_text()
+        except OSError:
+            continue
+        fields = stat[stat.rindex(")") + 2:].split()
+        if int(fields[3]) == sid:
+            members.append(int(entry.name))
+    return members
+
+
+def _run(command: list[str], timeout: int) -> subprocess.CompletedProcess:
+    """Run ``command`` in a new session; on return, kill whatever of that session is left."""
+    proc = subprocess.Popen(command, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+                            start_new_session=True)
+    try:
+        try:
+            stdout, stderr = proc.communicate(timeout=timeout)
+        except subprocess.TimeoutExpired:
+            for pid in _session_members(proc.pid):
+                os.kill(pid, signal.SIGKILL)
+            stdout, stderr = proc.communicate()
+            stderr += f"\nTIMED OUT after {timeout} s: {command}"
+        return subprocess.CompletedProcess(command, proc.returncode, stdout, stderr)
+    finally:
+        for pid in _session_members(proc.pid):  # e.g. an Xvfb whose xvfb-run was killed
+            try:
+                os.kill(pid, signal.SIGKILL)
+            except ProcessLookupError:
+                pass
+        if proc.poll() is None:
+            proc.kill()
+            proc.wait()
 
 
 class Runner:
-    """Runs commands in the Debian root (chroot) or with a local Blender."""
+    """Runs commands in a Debian root (chroot) or with a local Blender."""
 
-    def __init__(self):
-        self.rootfs = None
+    def __init__(self, target: str):
+        self.target = target
+        self.rootfs: Path | None = None
         self.mounts: list[str] = []
-        if LOCAL:
+        self.outside: Path | None = None
+
+    def start(self, request) -> None:
+        if self.target == "local":
             self.inside = Path(os.environ.get("TMPDIR", "/tmp")) / f"photo-pose-{uuid.uuid4().hex[:8]}"
             self.outside = self.inside
         else:
-            built = subprocess.run([str(ROOT / "tools" / "blender_root.sh")], capture_output=True, text=True)
+            started = time.monotonic()
+            built = subprocess.run([str(ROOT / "tools" / "blender_root.sh"), self.target], capture_output=True,
+                                   text=True, timeout=3600)
+            self.root_seconds = time.monotonic() - started
+            if built.returncode != 0 and self.target in OPTIONAL:
+                message = (f"REAL BLENDER '{self.target}' SKIPPED: Debian {self.target}'s Blender does not install "
+                           f"today (tools/blender_root.sh {self.target} exited {built.returncode}); going on with "
+                           f"the others. Its words:\n{built.stderr[-1500:].strip()}")
+                loud(request, message)
+                pytest.skip(message)
             if built.returncode != 0:
-                pytest.fail(f"tools/blender_root.sh failed:\n{built.stderr[-3000:]}")
+                pytest.fail(f"tools/blender_root.sh {self.target} failed:\n{built.stderr[-3000:]}")
             self.rootfs = Path(built.stdout.strip().splitlines()[-1])
             for target, args in (("proc", ["-t", "proc", "proc"]), ("dev", ["--bind", "/dev"])):
                 path = self.rootfs / target
@@ -50,8 +135,7 @@ class Runner:
             self.inside = Path("/tmp") / f"photo-pose-{uuid.uuid4().hex[:8]}"
             self.outside = self.rootfs / str(self.inside).lstrip("/")
         self.outside.mkdir(parents=True)
-        for name in ("harness.py", "e2e_single_photo.py", "gui_undo.py", "fake_layout.py", "gui_clicks.py",
-                     "gui_drive.py", "gui_clicks.sh"):
+        for name in SCRIPTS:
             shutil.copy(ROOT / "tests" / "blender" / name, self.outside / name)
         shutil.copy(SAMPLE, self.outside / "sample.json")
         shutil.copy(SAMPLE.with_suffix(".png"), self.outside / "sample.png")
@@ -61,28 +145,43 @@ class Runner:
         return ["env", f"HOME={home}", f"BLENDER_USER_CONFIG={home}/config",
                 f"BLENDER_USER_SCRIPTS={home}/scripts", f"BLENDER_USER_EXTENSIONS={home}/extensions"]
 
-    def run(self, args: list[str], user: str = "user", timeout: int = 300) -> subprocess.CompletedProcess:
+    def run(self, args: list[str], user: str = "user", timeout: int = RUN_TIMEOUT) -> subprocess.CompletedProcess:
         command = self.env(user) + args
         if self.rootfs is not None:
             command = ["chroot", str(self.rootfs)] + command
-        return subprocess.run(command, capture_output=True, text=True, timeout=timeout)
+        return _run(command, timeout)
 
     def blender(self) -> str:
         return LOCAL or "blender"
 
+    def display(self) -> int:
+        """A display number no X server uses, here or in another root (the sockets are shared)."""
+        used = Path("/proc/net/unix").read_text()
+        tmp = (self.rootfs or Path("/")) / "tmp"
+        for _ in range(200):
+            n = random.randint(100, 899)
+            if f"/tmp/.X11-unix/X{n}" not in used and not (tmp / f".X{n}-lock").exists():
+                return n
+        return 99
+
     def close(self) -> None:
-        shutil.rmtree(self.outside, ignore_errors=True)
+        if self.outside is not None:
+            shutil.rmtree(self.outside, ignore_errors=True)
         for path in reversed(self.mounts):
-            subprocess.run(["umount", path], check=False)
+            if subprocess.run(["umount", path], check=False).returncode != 0:
+                subprocess.run(["umount", "-l", path], check=False)  # busy: detach now, free when idle
 
 
-@pytest.fixture(scope="module")
-def runner():
+@pytest.fixture(scope="module", params=TARGETS)
+def runner(request):
     if not LOCAL and os.geteuid() != 0:
-        pytest.skip("REAL-BLENDER STAGE SKIPPED: not root (the Debian root needs debootstrap and chroot) "
-                    "and $BLENDER names no local Blender")
-    r = Runner()
+        message = ("REAL-BLENDER STAGE SKIPPED: not root (the Debian roots need debootstrap and chroot) "
+                   "and $BLENDER names no local Blender")
+        loud(request, message)
+        pytest.skip(message)
+    r = Runner(request.param)
     try:
+        r.start(request)
         yield r
     finally:
         r.close()
@@ -123,45 +222,115 @@ def test_real_blender_headless_end_to_end(runner, built_zip):
     check_single_photo(report)
 
 
-def _xvfb() -> list[str]:
+def test_real_blender_install_file_then_end_to_end(runner, built_zip):
+    """As a user installs it: ``--command extension install-file -r user_default -e ZIP`` into the
+    temporary user folders, then a new ``blender -b`` finds it enabled from the saved preferences
+    (not ``--factory-startup``, which ignores them) and the end to end passes on that install."""
+    user = "installed"
+    install = runner.run([runner.blender(), "--command", "extension", "install-file", "-r", "user_default",
+                          "-e", str(built_zip)], user=user)
+    assert install.returncode == 0, install.stdout[-2000:] + install.stderr[-2000:]
+    assert "Traceback" not in install.stdout + install.stderr, install.stdout + install.stderr
+    package = runner.outside / user / "extensions" / "user_default" / "photo_pose"
+    assert (package / "blender_manifest.toml").is_file(), sorted(p.name for p in package.parent.glob("*"))
+    work = runner.inside / "installed-e2e"
+    (runner.outside / "installed-e2e").mkdir()
+    out = runner.run([runner.blender(), "-b", "--python-exit-code", "1", "--python",
+                      str(runner.inside / "e2e_installed.py"), "--", "user_default", str(work),
+                      str(runner.inside / "sample.json")], user=user)
+    assert out.returncode == 0, (out.stdout + out.stderr)[-4000:]
+    (line,) = [l for l in out.stdout.splitlines() if l.startswith("INSTALLED ")]
+    installed = json.loads(line[len("INSTALLED "):])
+    assert installed["module"] == "bl_ext.user_default.photo_pose"
+    assert installed["enabled"] and installed["loaded"], installed
+    assert installed["file"].startswith(str(runner.inside / user / "extensions" / "user_default")), installed
+    report = _result(out)
+    assert report["install"] == ["FINISHED"]
+    check_single_photo(report)
+
+
+def _xvfb(runner) -> list[str]:
     if LOCAL and not (shutil.which("xvfb-run") and shutil.which("xdotool")):
         pytest.skip("xvfb-run or xdotool not found next to $BLENDER: window tests need a virtual screen")
-    return ["xvfb-run", "-a", "-s", "-screen 0 1280x800x24"]
+    return ["xvfb-run", "-a", "-n", str(runner.display()), "-s", "-screen 0 1280x800x24"]
 
 
 def test_real_blender_window_undo(runner, built_zip):
-    xvfb = _xvfb()
+    xvfb = _xvfb(runner)
     work = runner.inside / "gui"
     (runner.outside / "gui").mkdir()
-    out = runner.run(["timeout", "180"] + xvfb + [runner.blender(), "--python", str(runner.inside / "gui_undo.py"),
-                      "--", str(built_zip), str(work), str(runner.inside / "sample.json")], user="gui")
+    out = runner.run(xvfb + [runner.blender(), "--python", str(runner.inside / "gui_undo.py"),
+                             "--", str(built_zip), str(work), str(runner.inside / "sample.json")], user="gui")
     report = _result(out)
     assert "error" not in report, report.get("error")
     assert report["install"] == ["FINISHED"]
     assert report["flip_changed"] and report["undo_restored"] and report["undo_s"]
 
 
-def test_real_blender_clicks_place_markers(runner, built_zip):
-    """place_joints with real mouse clicks (xdotool) at known photo pixels, through the camera view."""
-    xvfb = _xvfb()
+SHOTS = ("1-placing-joints.png", "2-joints-placed.png", "3-auto-near-ends.png", "4-create-rig.png",
+         "5-side-view.png", "6-select-segment.png", "7-flip-near-end.png", "8-drag-scale.png")
+
+
+def test_real_blender_drives_the_ui(runner, built_zip):
+    """The real UI, as a user drives it (``gui_drive.py``: xdotool clicks, wheel and a drag;
+    ``gui_clicks.py``: Blender's side, which finds the buttons with its own hit test and
+    records its state after each step).  Asserted from Blender's state after each step."""
+    xvfb = _xvfb(runner)
     work = runner.inside / "clicks"
     (runner.outside / "clicks").mkdir()
-    out = runner.run(["timeout", "180"] + xvfb + ["sh", str(runner.inside / "gui_clicks.sh"), runner.blender(),
-                      str(runner.inside), str(built_zip), str(work), str(runner.inside / "sample.json")],
-                     user="clicks")
+    out = runner.run(xvfb + ["sh", str(runner.inside / "gui_clicks.sh"), runner.blender(), str(runner.inside),
+                             str(built_zip), str(work), str(runner.inside / "sample.json")], user="clicks")
+    shots = ROOT / "out" / "screenshots" / runner.target
+    shutil.rmtree(shots, ignore_errors=True)                     # this run's screenshots only
+    shots.mkdir(parents=True)
+    for name in SHOTS:                                            # kept as test artifacts, even on failure
+        if (runner.outside / "clicks" / name).exists():
+            shutil.copy(runner.outside / "clicks" / name, shots / name)
     assert "driver failed" not in out.stdout, out.stdout[-3000:]
-    report = _result(out)
+    report = _result(out)                 # no traceback: the sidebar drew at every step without one
     assert "error" not in report, report.get("error")
-    assert report["invoke"] == ["RUNNING_MODAL"]
-    assert "left_elbow" not in report["markers"]                  # right-clicked: hidden
-    assert set(report["markers"]) == set(report["expected"])
-    worst = max(max(abs(a - b) for a, b in zip(report["markers"][j], p)) for j, p in report["expected"].items())
+    assert report["invoke"] == ["RUNNING_MODAL"] and report["tab"] == "Photo Pose"
+    steps = report["steps"]
+
+    placed = steps["placed"]
+    assert placed["waited"] and placed["operator"]["idname"] == "photo_pose.place_joints"
+    assert "left_elbow" not in placed["markers"]                  # right-clicked: hidden
+    assert set(placed["markers"]) == set(report["expected"])
+    worst = max(max(abs(a - b) for a, b in zip(placed["markers"][j], p)) for j, p in report["expected"].items())
     assert worst < 1.0, worst                                     # within 1 px of the pixel clicked
-    assert report["near"] == ["FINISHED"] and report["rig"] == ["FINISHED"]
-    # the sidebar really drew (a failing draw() prints a traceback, which _result refuses)
-    shots = ROOT / "out" / "screenshots"
-    shots.mkdir(parents=True, exist_ok=True)
-    for name in ("1-placing-joints.png", "2-posed-rig.png"):
-        shot = runner.outside / "clicks" / name
-        assert shot.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n", name
-        shutil.copy(shot, shots / name)                          # kept as test artifacts
+    assert placed["rig"] is None
+
+    auto = steps["auto_near"]
+    assert auto["waited"] and auto["operator"]["idname"] == "photo_pose.auto_near_ends"
+
+    rig = steps["rig"]
+    assert rig["waited"] and rig["operator"]["idname"] == "photo_pose.create_rig"
+    assert rig["rig"] is not None and rig["bones"] == len(rig["near"])
+    assert rig["rig_reprojection_px"] < 0.5                       # posed: every joint on its marker
+
+    assert steps["select_rig"]["operator"]["idname"] == "view3d.select"     # a click on the rig
+    assert rig["rig"] in steps["select_rig"]["selected"]
+    assert rig["view"] == "CAMERA" and steps["side"]["view"] == "ORTHO"      # Numpad 3: from the side
+
+    select = steps["select"]                                     # a click on a row of the list
+    assert select["waited"] and select["segment_index"] != steps["before_select"]["segment_index"]
+    flip = steps["flip"]
+    assert flip["waited"] and flip["operator"]["idname"] == "photo_pose.flip_near_end"
+    segment = flip["operator"]["properties"]["segment"]
+    assert segment == list(select["near"])[select["segment_index"]]      # the arrow in that row
+    located = report["located"]["bpy.ops.photo_pose.flip_near_end("]["id"]
+    assert f'"{segment}"' in located or f"'{segment}'" in located  # the arrow clicked is the one found
+    assert flip["near"][segment] != select["near"][segment]      # that segment's near end flipped
+    assert {k: v for k, v in flip["near"].items() if k != segment} == \
+           {k: v for k, v in select["near"].items() if k != segment}
+    assert flip["pose"] != select["pose"] and flip["rig_reprojection_px"] < 0.5
+
+    before, drag = steps["before_drag"], steps["drag"]
+    assert drag["waited"] and drag["s"] > before["s"] > 0         # dragged right: s grew
+    assert before["s"] == pytest.approx(before["s_min"], rel=1e-6)  # from s_min (float32 in the UI)
+    assert drag["pose"] != before["pose"]                         # the rig re-posed live
+    assert drag["rig_reprojection_px"] < 0.5                      # and still lies on the markers
+    assert drag["near"] == before["near"] and drag["markers"] == before["markers"]
+
+    for name in SHOTS:
+        assert (shots / name).read_bytes()[:8] == b"\x89PNG\r\n\x1a\n", name

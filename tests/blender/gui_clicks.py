@@ -1,10 +1,19 @@
-"""Runs in a real Blender window (under Xvfb), driven from outside by ``gui_drive.py``:
-the place_joints tool gets real mouse clicks at known photo pixels.
+"""Runs in a real Blender window (under Xvfb), driven from outside by ``gui_drive.py`` with
+real mouse clicks, drags and keys (xdotool).  ``blender --python gui_clicks.py -- ZIP WORK SAMPLE``
 
-Blender side: set up a photo seen through its camera, with the sidebar open on the Photo Pose
-tab, start ``photo_pose.place_joints`` in the 3D viewport, write where each joint's pixel is
-on the window (``targets.json``), then wait for ``done``, record the markers, choose near
-ends and create the rig, signal ``posed``, and quit once the driver's screenshots are taken.  ``blender --python gui_clicks.py -- ZIP WORK SAMPLE``
+Blender side:
+* set up a photo seen through its camera, with the sidebar open on the Photo Pose tab (so its
+  panel really draws: a failing ``draw()`` prints a traceback, which the test refuses);
+* start ``photo_pose.place_joints`` in the 3D viewport and write where each joint's photo pixel
+  is on the window (``targets.json``);
+* then serve the driver's requests, one file each (``request-N.json`` -> ``response-N.json``):
+  - ``locate``: where a sidebar button is (``gui_locate.py``: Blender's own hit test);
+  - ``record``: the scene's state after a step (optionally waiting for the operator that the
+    click should have run, or for a property to change), kept in the report under the step's name;
+  - ``markers``: the joints marked so far (the driver waits for each click to land);
+  - ``rig_point``: where the rig's spine is in the 3D view (to select the rig with a click);
+  - ``quit``: print ``RESULT {json}`` and quit.
+The pytest side asserts on the report.
 """
 
 from __future__ import annotations
@@ -12,16 +21,20 @@ from __future__ import annotations
 import json
 import os
 import sys
+import time
 import traceback
 
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
+import gui_locate  # noqa: E402
 import harness  # noqa: E402
 
 zip_path, work, sample = harness.args()[:3]
 import bpy  # noqa: E402
 from bpy_extras import view3d_utils  # noqa: E402
+from bpy_extras.object_utils import world_to_camera_view  # noqa: E402
 
-out: dict = {"blender": bpy.app.version_string, "install": harness.install(zip_path, os.path.join(work, "user"))}
+out: dict = {"blender": bpy.app.version_string, "install": harness.install(zip_path, os.path.join(work, "user")),
+             "steps": {}}
 SKIP = "left_elbow"
 
 
@@ -30,6 +43,15 @@ def view3d():
     area = max((a for a in window.screen.areas if a.type == "VIEW_3D"), key=lambda a: a.width * a.height)
     region = next(r for r in area.regions if r.type == "WINDOW")
     return window, area, region
+
+
+def sidebar():
+    window, area, _ = view3d()
+    return window, area, next(r for r in area.regions if r.type == "UI")
+
+
+def figure():
+    return bpy.context.scene.photo_pose.figures[0]
 
 
 def setup():
@@ -49,9 +71,15 @@ def setup():
         with bpy.context.temp_override(window=window, area=area, region=region):
             bpy.ops.view3d.view_center_camera()
         bpy.ops.wm.redraw_timer(type="DRAW_WIN_SWAP", iterations=1)
+        _, _, ui = sidebar()
+        try:  # the tab list exists once the sidebar has drawn
+            ui.active_panel_category = "Photo Pose"
+            out["tab"] = ui.active_panel_category
+        except (AttributeError, TypeError) as exc:  # read-only before Blender 4.2
+            out["tab"] = f"not selectable: {exc}"
+        ui.tag_redraw()
         photo_io = harness.submodule("bridge.photo")
-        figure = bpy.context.scene.photo_pose.figures[0]
-        photo = figure.photo
+        photo = figure().photo
         model = harness.submodule("core.model").load_model("taylor_human")
         targets = []
         for joint in model.observed:
@@ -63,50 +91,162 @@ def setup():
                             "x": region.x + x, "y": window.height - 1 - (region.y + y)})
         with bpy.context.temp_override(window=window, area=area, region=region):
             out["invoke"] = sorted(bpy.ops.photo_pose.place_joints("INVOKE_DEFAULT"))
-        json.dump({"targets": targets, "window": [window.width, window.height]},
-                  open(os.path.join(work, "targets.json"), "w"))
-        bpy.app.timers.register(finish, first_interval=0.5)
+        out["expected"] = {j: p for j, p in doc["points"].items() if j != SKIP}
+        write_json("targets.json", {"targets": targets, "window": [window.width, window.height]})
+        bpy.app.timers.register(serve, first_interval=0.2)
     except Exception:  # noqa: BLE001 - reported to the test
         out["error"] = traceback.format_exc()
         print("RESULT " + json.dumps(out), flush=True)
         bpy.ops.wm.quit_blender()
 
 
-def finish():
-    if not os.path.exists(os.path.join(work, "done")):
-        return 0.2
+def write_json(name: str, data) -> None:
+    path = os.path.join(work, name)
+    with open(path + ".tmp", "w") as f:
+        json.dump(data, f)
+    os.replace(path + ".tmp", path)  # the driver never reads half a file
+
+
+# ----------------------------------------------------------------------------- the scene's state
+
+def last_operator() -> dict | None:
+    """The newest operator in Blender's own history (what a click really ran), with its properties."""
+    ops = bpy.context.window_manager.operators
+    if not len(ops):
+        return None
+    op = ops[-1]
+    module, _, name = op.bl_idname.partition("_OT_")
+    props = {key: getattr(op.properties, key) for key in op.properties.bl_rna.properties.keys() if key != "rna_type"}
+    return {"idname": f"{module.lower()}.{name}", "pointer": op.as_pointer(),
+            "properties": {k: v for k, v in props.items() if isinstance(v, (str, int, float, bool))}}
+
+
+def rig_pixels(conf) -> dict:
+    """Each joint of the rig, through the figure's camera, in photo pixels (origin top left)."""
+    if conf.rig is None:
+        return {}
+    bpy.context.view_layer.update()
+    model = harness.submodule("core.model").load_model(conf.model)
+    width, height = conf.photo.data.size
+    joints = {}
+    for seg in model.tree:
+        bone = conf.rig.pose.bones.get(seg.name)
+        if bone is None:
+            continue
+        for joint, point in ((seg.a, bone.head), (seg.b, bone.tail)):
+            p = world_to_camera_view(bpy.context.scene, conf.camera, conf.rig.matrix_world @ point)
+            joints[joint] = [p.x * width, (1 - p.y) * height]
+    return joints
+
+
+def state() -> dict:
+    conf = figure()
+    photo_io = harness.submodule("bridge.photo")
+    markers = {j: list(photo_io.local_to_pixel(conf.photo, m.location)) for j, m in photo_io.markers(conf.photo).items()}
+    rig = rig_pixels(conf)
+    reprojection = [max(abs(a - b) for a, b in zip(rig[j], p)) for j, p in markers.items() if j in rig]
+    return {
+        "markers": markers,
+        "near": {item.name: item.near_b for item in conf.segments},
+        "s": conf.s,
+        "s_min": conf.get("s_min_value", 0.0),
+        "status": conf.status,
+        "rig": conf.rig.name if conf.rig is not None else None,
+        "bones": len(conf.rig.pose.bones) if conf.rig is not None else 0,
+        "pose": [list(b.rotation_quaternion) for b in conf.rig.pose.bones] if conf.rig is not None else [],
+        "rig_reprojection_px": max(reprojection) if reprojection else None,
+        "segment_index": conf.segment_index,
+        "view": view3d()[1].spaces.active.region_3d.view_perspective,
+        "selected": sorted(o.name for o in bpy.context.selected_objects),
+        "operator": last_operator(),
+    }
+
+
+seen = {"pointer": None}  # the newest operator in the history at the last record
+
+
+def arrived(request) -> bool:
+    if "operator" in request:  # the click ran this operator (a new entry in the history)
+        op = last_operator()
+        return op is not None and op["idname"] == request["operator"] and op["pointer"] != seen["pointer"]
+    if "differs" in request:   # the figure's property moved (the s drag, a row selected)
+        return any(getattr(figure(), key) != value for key, value in request["differs"].items())
+    return True
+
+
+def record(request):
+    """Wait (up to 20 s) for what the step should have done, then keep the scene's state under
+    the step's name (``waited`` says whether it arrived)."""
+    deadline = time.time() + 20
+    while not arrived(request) and time.time() < deadline:
+        yield 0.1
+    waited = arrived(request)
+    yield 0.3                                   # let the viewport and the sidebar redraw
+    bpy.ops.wm.redraw_timer(type="DRAW_WIN_SWAP", iterations=1)
+    now = dict(state(), waited=waited, **{k: v for k, v in request.items() if k == "drag_px"})
+    seen["pointer"] = now["operator"]["pointer"] if now["operator"] else None
+    out["steps"][request["step"]] = now
+    return {"step": request["step"], "waited": waited, "operator": now["operator"], "s": now["s"],
+            "segment_index": now["segment_index"]}
+
+
+# ----------------------------------------------------------------------------- the request loop
+
+pending = {"n": 0, "job": None, "name": None}
+
+
+def serve():
     try:
-        doc = json.load(open(sample))
-        photo_io = harness.submodule("bridge.photo")
-        figure = bpy.context.scene.photo_pose.figures[0]
-        markers = photo_io.markers(figure.photo)
-        out["markers"] = {j: photo_io.local_to_pixel(figure.photo, m.location) for j, m in markers.items()}
-        out["expected"] = {j: p for j, p in doc["points"].items() if j != SKIP}
-        out["s"] = figure.s
-        _, area, _ = view3d()
-        sidebar = next(r for r in area.regions if r.type == "UI")
-        try:  # the tab list exists once the sidebar has drawn
-            sidebar.active_panel_category = "Photo Pose"
-            out["tab"] = sidebar.active_panel_category
-        except (AttributeError, TypeError) as exc:  # read-only before Blender 4.2
-            out["tab"] = f"not selectable: {exc}"
-        out["near"] = sorted(bpy.ops.photo_pose.auto_near_ends())
-        out["rig"] = sorted(bpy.ops.photo_pose.create_rig())
-        bpy.ops.wm.redraw_timer(type="DRAW_WIN_SWAP", iterations=2)
-    except Exception:  # noqa: BLE001
+        if pending["job"] is None:
+            path = os.path.join(work, f"request-{pending['n']}.json")
+            if not os.path.exists(path):
+                return 0.05
+            request = json.load(open(path))
+            pending["name"] = f"response-{pending['n']}.json"
+            pending["job"] = handle(request)
+        try:
+            return next(pending["job"])
+        except StopIteration as done:
+            write_json(pending["name"], done.value)
+            pending.update(n=pending["n"] + 1, job=None)
+            return 0.0
+    except Exception:  # noqa: BLE001 - reported to the test
         out["error"] = traceback.format_exc()
-    open(os.path.join(work, "posed"), "w").close()
-    bpy.app.timers.register(quit_after_screenshot, first_interval=0.2)
-    return None
+        if pending["name"]:
+            write_json(pending["name"], {"error": out["error"]})
+        quit_blender()
+        return None
 
 
-def quit_after_screenshot():
-    if not os.path.exists(os.path.join(work, "shot")):
-        bpy.ops.wm.redraw_timer(type="DRAW_WIN_SWAP", iterations=1)
-        return 0.2
+def handle(request):
+    cmd = request["cmd"]
+    if cmd == "locate":
+        window, area, ui = sidebar()
+        answer = yield from gui_locate.locate(window, area, ui, request["want"], request.get("row"))
+        out.setdefault("located", {})[request["want"]] = answer
+        return answer
+    if cmd == "markers":      # the joints marked so far (while place_joints runs)
+        photo_io = harness.submodule("bridge.photo")
+        return {"markers": sorted(photo_io.markers(figure().photo))}
+    if cmd == "rig_point":    # where the rig's spine is in the 3D view now (to click it)
+        window, area, region = view3d()
+        rig = figure().rig
+        bone = rig.pose.bones["spine"]
+        point = rig.matrix_world @ ((bone.head + bone.tail) / 2)
+        x, y = view3d_utils.location_3d_to_region_2d(region, area.spaces.active.region_3d, point)
+        return {"x": region.x + x, "y": window.height - 1 - (region.y + y)}
+    if cmd == "record":
+        return (yield from record(request))
+    if cmd == "quit":
+        yield 0.0
+        quit_blender()
+        return {"bye": True}
+    raise ValueError(f"unknown request {request!r}")
+
+
+def quit_blender():
     print("RESULT " + json.dumps(out), flush=True)
-    bpy.ops.wm.quit_blender()
-    return None
+    bpy.app.timers.register(lambda: bpy.ops.wm.quit_blender() and None, first_interval=0.1)
 
 
 bpy.app.timers.register(setup, first_interval=2.0)

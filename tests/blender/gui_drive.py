@@ -1,7 +1,18 @@
-"""Outside Blender, on the same X display: click the targets ``gui_clicks.py`` wrote, and take
-screenshots (xwd + ImageMagick) while placing joints and of the posed rig.
+"""Outside Blender, on the same X display: drive the real UI with xdotool as a user would, and
+take a screenshot (xwd + ImageMagick; Blender's own screenshot is black under Xvfb) after each
+step.  ``python3 gui_drive.py WORK`` (the root's system Python; needs xdotool).
 
-``python3 gui_drive.py WORK`` (the root's system Python; needs xdotool).
+1. click each joint's pixel (``targets.json`` from ``gui_clicks.py``), right-click the one to
+   skip, Enter;
+2. scroll the sidebar (Page Down over it) until *Create Rig* shows;
+3. click *Auto Near Ends*, then *Create Rig*;
+4. look from the side (Numpad 3), click the rig to select it, frame it (Numpad .);
+5. click a row of the segment list, then that row's flip arrow;
+6. drag the ``s`` field to the right with the mouse (press, move, release).
+
+Where a button is comes from Blender (``locate``, see ``gui_locate.py``); after each step
+Blender records its own state (``record``), which the test asserts on.  Any failure exits
+non-zero with the reason; the shell wrapper reports it as "driver failed".
 """
 
 import json
@@ -11,14 +22,47 @@ import sys
 import time
 
 work = sys.argv[1]
-path = os.path.join(work, "targets.json")
-deadline = time.time() + 90
-while not os.path.exists(path):
-    if time.time() > deadline:
-        sys.exit("no targets.json from Blender")
-    time.sleep(0.2)
+counter = {"n": 0}
+
+
+def wait_for(path, seconds):
+    deadline = time.time() + seconds
+    while not os.path.exists(path):
+        if time.time() > deadline:
+            sys.exit("timed out waiting for " + os.path.basename(path))
+        time.sleep(0.05)
+
+
+def ask(request, seconds=120):
+    """One request to Blender (``gui_clicks.py``), one answer."""
+    n = counter["n"]
+    counter["n"] += 1
+    path = os.path.join(work, "request-%d.json" % n)
+    with open(path + ".tmp", "w") as f:
+        json.dump(request, f)
+    os.replace(path + ".tmp", path)
+    answer_path = os.path.join(work, "response-%d.json" % n)
+    wait_for(answer_path, seconds)
+    answer = json.load(open(answer_path))
+    print("ask", request, "->", answer, flush=True)
+    if "error" in answer:
+        sys.exit("Blender failed on %r:\n%s" % (request, answer["error"]))
+    return answer
+
+
+def xdo(*args):
+    subprocess.run(["xdotool"] + [str(a) for a in args], check=True)
+    time.sleep(0.15)
+
+
+def screenshot(name):
+    subprocess.run("xwd -root -silent | convert xwd:- %s" % os.path.join(work, name), shell=True, check=True)
+    print("screenshot", name, flush=True)
+
+
+wait_for(os.path.join(work, "targets.json"), 120)
 time.sleep(0.5)
-doc = json.load(open(path))
+doc = json.load(open(os.path.join(work, "targets.json")))
 window = subprocess.run(["xdotool", "search", "--onlyvisible", "--class", "blender"], capture_output=True,
                         text=True).stdout.split()
 if not window:
@@ -29,26 +73,100 @@ pos = dict(line.split("=") for line in geometry.split() if "=" in line)
 left, top = int(pos["X"]), int(pos["Y"])
 
 
-def xdo(*args):
-    subprocess.run(["xdotool", *args], check=True)
-    time.sleep(0.15)
+def at(x, y):
+    """Window pixels (origin top left) -> screen pixels."""
+    return left + round(x), top + round(y)
 
 
-def screenshot(name):
-    subprocess.run(f"xwd -root -silent | convert xwd:- {os.path.join(work, name)}", shell=True, check=True)
-
-
+# 1. Place the joints: a click on each one's pixel, a right click to skip one, Enter.  After each
+#    click, wait until Blender has marked that joint before moving on: Blender takes a click's
+#    position from the pointer when it handles the press, so a press that waits behind a slow
+#    redraw while the pointer already moves on would land at the next joint (seen under load).
 for k, target in enumerate(doc["targets"]):
-    x, y = left + round(target["x"]), top + round(target["y"])
-    xdo("mousemove", str(x), str(y))
+    xdo("mousemove", *at(target["x"], target["y"]))
     xdo("click", "3" if target["skip"] else "1")
+    deadline = time.time() + 60
+    while not target["skip"] and target["joint"] not in ask({"cmd": "markers"})["markers"]:
+        if time.time() > deadline:
+            sys.exit("the click on %s made no marker" % target["joint"])
+        time.sleep(0.1)
     if k == 5:
         screenshot("1-placing-joints.png")
 xdo("key", "Return")
-open(os.path.join(work, "done"), "w").close()
-deadline = time.time() + 60
-while not os.path.exists(os.path.join(work, "posed")) and time.time() < deadline:
-    time.sleep(0.2)
-time.sleep(1.0)
-screenshot("2-posed-rig.png")
-open(os.path.join(work, "shot"), "w").close()
+ask({"cmd": "record", "step": "placed", "operator": "photo_pose.place_joints"})
+screenshot("2-joints-placed.png")
+
+
+def find(want, row=None):
+    """Where the button is; scroll the sidebar a page at a time (down, then up) until it shows.
+    Page Down/Up with the pointer over a button of the sidebar is Blender's own key for it: one
+    event per page, so the content never slides a list under the pointer between events (the
+    mouse wheel over a list scrolls the list, not the sidebar)."""
+    answer = ask({"cmd": "locate", "want": want, "row": row})
+    for key in ["Page_Down"] * 3 + ["Page_Up"] * 6:
+        if answer["found"] or "scroll_at" not in answer:
+            break
+        xdo("mousemove", *at(*answer["scroll_at"]))
+        xdo("key", key)
+        time.sleep(0.3)
+        answer = ask({"cmd": "locate", "want": want, "row": row})
+    if answer["found"]:
+        return answer
+    sys.exit("button %r not found in the sidebar; seen: %r" % (want, answer["seen"]))
+
+
+def click(want, step, shot, row=None, **wait):
+    button = find(want, row)
+    xdo("mousemove", *at(button["x"], button["y"]))
+    xdo("click", "1")
+    ask(dict({"cmd": "record", "step": step}, **wait))
+    screenshot(shot)
+    return button
+
+
+# 2./3. The sidebar's own buttons: Auto Near Ends, Create Rig.
+find("bpy.ops.photo_pose.create_rig(")               # scrolls until the whole workflow shows
+click("bpy.ops.photo_pose.auto_near_ends(", "auto_near", "3-auto-near-ends.png", operator="photo_pose.auto_near_ends")
+click("bpy.ops.photo_pose.create_rig(", "rig", "4-create-rig.png", operator="photo_pose.create_rig")
+
+# 4. Look from the side, where near and far differ: Numpad 3 over the 3D view, a click on the
+#    rig to select it, Numpad . to frame it.
+first = doc["targets"][0]
+xdo("mousemove", *at(first["x"], first["y"]))
+xdo("key", "KP_3")
+time.sleep(0.5)
+spine = ask({"cmd": "rig_point"})
+xdo("mousemove", *at(spine["x"], spine["y"]))
+xdo("click", "1")
+ask({"cmd": "record", "step": "select_rig", "operator": "view3d.select"})
+xdo("key", "KP_Decimal")
+time.sleep(1.0)                                      # the view animates to the rig
+ask({"cmd": "record", "step": "side"})
+screenshot("5-side-view.png")
+
+# 5. Select a segment in the list (a click on its row), then click the flip arrow in that row.
+#    The flip ghost (orange) then shows where the segment was before.
+before = ask({"cmd": "record", "step": "before_select"})
+click(".figures[0].segment_index", "select", "6-select-segment.png",
+      differs={"segment_index": before["segment_index"]})
+click("bpy.ops.photo_pose.flip_near_end(", "flip", "7-flip-near-end.png", row="segment_index",
+      operator="photo_pose.flip_near_end")
+
+# 6. Drag the s field: press, move right in small relative steps, release.  Relative moves, as a
+#    mouse makes them: while a number field is dragged Blender hides the pointer and warps it back
+#    into the middle of the window (continuous grab, on by default), so absolute moves would be
+#    counted again after every warp.
+DRAG_PX = 64
+field = find(".figures[0].s")
+s_before = ask({"cmd": "record", "step": "before_drag"})["s"]
+xdo("mousemove", *at(field["x"], field["y"]))
+xdo("mousedown", "1")
+for _ in range(DRAG_PX // 8):
+    subprocess.run(["xdotool", "mousemove_relative", "--", "8", "0"], check=True)
+    time.sleep(0.03)
+time.sleep(0.3)
+xdo("mouseup", "1")
+ask({"cmd": "record", "step": "drag", "differs": {"s": s_before}, "drag_px": DRAG_PX})
+screenshot("8-drag-scale.png")
+ask({"cmd": "quit"})
+print("driver done", flush=True)
