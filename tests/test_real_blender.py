@@ -33,6 +33,7 @@ import random
 import shutil
 import signal
 import subprocess
+import sys
 import time
 import uuid
 import warnings
@@ -53,11 +54,14 @@ RUN_TIMEOUT = 300           # seconds for one Blender run (a loaded 2-core machi
 
 
 def loud(request, message: str) -> None:
-    """Say it where a person running the suite sees it, whatever pytest captures."""
-    reporter = request.config.pluginmanager.get_plugin("terminalreporter")
-    if reporter is not None:
-        reporter.write_line("")
-        reporter.write_line(message, yellow=True, bold=True)
+    """Say it on stderr, past pytest's capture, and again in the warnings summary."""
+    capture = request.config.pluginmanager.getplugin("capturemanager")
+    if capture is not None:
+        with capture.global_and_fixture_disabled():
+            sys.stderr.write(f"\n*** {message}\n")
+            sys.stderr.flush()
+    else:
+        sys.stderr.write(f"\n*** {message}\n")
     warnings.warn(message, UserWarning, stacklevel=2)
 
 
