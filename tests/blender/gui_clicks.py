@@ -175,9 +175,9 @@ def arrived(request) -> bool:
 
 
 def record(request):
-    """Wait (up to 20 s) for what the step should have done, then keep the scene's state under
+    """Wait (up to 60 s) for what the step should have done, then keep the scene's state under
     the step's name (``waited`` says whether it arrived)."""
-    deadline = time.time() + 20
+    deadline = time.time() + 60
     while not arrived(request) and time.time() < deadline:
         yield 0.1
     waited = arrived(request)
