@@ -12,59 +12,17 @@ bone's axis (the shoulder girdle on the spine) land where they should.
 
 from __future__ import annotations
 
-from dataclasses import dataclass
-from functools import lru_cache
-
 import bpy
 import numpy as np
 from mathutils import Matrix, Vector
 
 from ..core.model import Model
+from ..core.posing import bone_tree
 
 RIG_KEY = "photo_pose_model"
 LENGTHS_KEY = "photo_pose_lengths"
 _WORLD = {"up": (0, 0, 1), "down": (0, 0, -1), "left": (1, 0, 0), "right": (-1, 0, 0),
           "forward": (0, -1, 0), "backward": (0, 1, 0)}
-
-
-@dataclass(frozen=True)
-class BoneTree:
-    order: tuple[int, ...]      # tree segment indices, parents first
-    parent: dict[int, int]      # segment -> parent segment (-1 for the root bone)
-    secondary: dict[int, int]   # segment -> segment giving its twist reference (-1: none)
-
-
-@lru_cache(maxsize=32)
-def bone_tree(model: Model) -> BoneTree:
-    """Parent-first bone order: a segment hangs from the first placed one it touches
-    (through a shared joint, or through the midpoint joint a girdle defines)."""
-    mids = {m: set(pq) for m, pq in model.midpoints.items()}
-
-    def attach(k: int) -> set[str]:
-        seg = model.tree[k]
-        joints = {seg.a, seg.b}
-        joints |= {m for m, pq in mids.items() if pq == {seg.a, seg.b}}
-        return joints
-
-    count = len(model.tree)
-    root = next((k for k in range(count) if model.root in attach(k)), 0)
-    order, parent = [root], {root: -1}
-    while len(order) < count:
-        for k in range(count):
-            if k in parent:
-                continue
-            host = next((o for o in order if attach(o) & attach(k)), None)
-            if host is not None:
-                order.append(k)
-                parent[k] = host
-                break
-        else:  # disconnected pieces (validated models don't have them)
-            k = next(k for k in range(count) if k not in parent)
-            order.append(k)
-            parent[k] = -1
-    children = {k: [c for c in order if parent[c] == k] for k in order}
-    secondary = {k: (children[k][0] if children[k] else parent[k]) for k in order}
-    return BoneTree(tuple(order), parent, secondary)
 
 
 def _rest_direction(model: Model, k: int) -> Vector:

@@ -124,62 +124,97 @@ def _components(model: Model, hub: set[int], deps: tuple[np.ndarray, ...]) -> li
     return list(groups.values())
 
 
-def _decomposed(model: Model, plane: np.ndarray, s: float, previous: np.ndarray | None,
-                top: int) -> Ranked:
-    """Exact top-``top`` ranking when ``2^S`` is too many to enumerate.
+@dataclass(frozen=True)
+class Factors:
+    """The prior split into a torso *hub* and independent limb *groups*, per frame.
 
-    Every prior term depends on the torso-frame segments (the *hub*) plus a few
-    segments of one limb.  For each of the ``2^hub`` torso settings the limbs
-    are independent: each limb group is enumerated alone and the groups'
-    sorted lists are merged keeping the ``top`` best sums.  Segments no term
-    depends on do not change the score; they keep their default (``b`` nearer)
-    and are not varied in the list.
+    ``hub`` (tree segments that move the torso frame) and each group in
+    ``groups`` are enumerated on their own: ``hub_rows`` ``(2^h, h)`` and
+    ``group_rows[g]`` ``(2^g, g)`` give the settings (column ``i`` is segment
+    ``hub[i]`` / ``groups[g][i]``).  For ``F`` frames, ``hub_only`` ``(F, 2^h)``
+    sums the terms on the hub alone and ``tables[g]`` ``(F, 2^h, 2^g)`` the
+    terms of group ``g`` for every hub setting, so the penalty of a full
+    combination is ``hub_only[h] + sum_g tables[g][h, x_g]``.  ``free`` lists
+    the segments no term depends on.
     """
+
+    hub: tuple[int, ...]
+    groups: tuple[tuple[int, ...], ...]
+    free: tuple[int, ...]
+    hub_rows: np.ndarray
+    group_rows: tuple[np.ndarray, ...]
+    hub_only: np.ndarray
+    tables: tuple[np.ndarray, ...]
+
+
+def factor_tables(model: Model, plane: np.ndarray, s: np.ndarray,
+                  previous: np.ndarray | None = None) -> Factors:
+    """:class:`Factors` of ``F`` frames (image planes ``(F, J, 2)``, scales ``(F,)``)."""
     count = len(model.tree)
     deps = term_dependencies(model, previous is not None)
     hub = [int(k) for k in frame_dependencies(model)]
     groups = _components(model, set(hub), deps)
     if len(hub) > MAX_ENUMERATED or any(len(hub) + len(g) > MAX_ENUMERATED for g in groups):
         raise InputError(f"model '{model.name}': its prior links too many segments to rank exactly")
-    s_arr = np.array([s])
-    hub_rows = combinations(len(hub))
-    base = np.ones(count, dtype=bool)
-    base[hub] = False  # overwritten per torso setting below
     group_of_term = []
     for dep in deps:
         local = [int(k) for k in dep if k not in hub]
         group_of_term.append(next((i for i, g in enumerate(groups) if local and local[0] in g), -1))
-    group_of_term = np.array(group_of_term)
-
-    def term_sum(rows: np.ndarray, mask: np.ndarray) -> np.ndarray:
-        values = term_values(model, combination_poses(model, plane[None], s_arr, rows)[0], previous)
-        return values[:, mask].sum(-1)
-
-    # Terms on the hub alone, then one (torso settings x limb settings) table per group.
+    group_of_term = np.array(group_of_term, dtype=np.intp)
+    hub_rows = combinations(len(hub))
+    base = np.ones(count, dtype=bool)   # segments outside hub and group keep b nearer
     rows = np.repeat(base[None], len(hub_rows), axis=0)
     rows[:, hub] = hub_rows
-    hub_only = term_sum(rows, group_of_term == -1)
-    tables, settings = [], []
-    for i, group in enumerate(groups):
+    probes, group_rows = [rows], []
+    for group in groups:
         local = combinations(len(group))
         grid = np.repeat(rows[:, None, :], len(local), axis=1)
         grid[:, :, group] = local[None]
-        values = term_sum(grid.reshape(-1, count), group_of_term == i).reshape(len(hub_rows), len(local))
-        tables.append(values)
-        settings.append(local)
+        probes.append(grid.reshape(-1, count))
+        group_rows.append(local)
+    frames = plane.shape[0]
+    values = term_values(model, combination_poses(model, plane, np.asarray(s, float), np.concatenate(probes)),
+                         previous)
+    hub_only = values[:, :len(hub_rows)][..., group_of_term == -1].sum(-1)
+    tables, start = [], len(hub_rows)
+    for i, local in enumerate(group_rows):
+        size = len(hub_rows) * len(local)
+        block = values[:, start:start + size][..., group_of_term == i].sum(-1)
+        tables.append(block.reshape(frames, len(hub_rows), len(local)))
+        start += size
+    touched = set(hub).union(*groups) if groups else set(hub)
+    free = tuple(k for k in range(count) if k not in touched)
+    return Factors(tuple(hub), tuple(tuple(g) for g in groups), free, hub_rows, tuple(group_rows),
+                   hub_only, tuple(tables))
+
+
+def _decomposed(model: Model, plane: np.ndarray, s: float, previous: np.ndarray | None,
+                top: int) -> Ranked:
+    """Exact top-``top`` ranking when ``2^S`` is too many to enumerate.
+
+    Every prior term depends on the torso-frame segments (the *hub*) plus a few
+    segments of one limb (:func:`factor_tables`).  For each of the ``2^hub``
+    torso settings the limbs are independent: each limb group's sorted list is
+    merged keeping the ``top`` best sums.  Segments no term depends on do not
+    change the score; they keep their default (``b`` nearer) and are not varied.
+    """
+    f = factor_tables(model, plane[None], np.array([s]), previous)
+    base = np.ones(len(model.tree), dtype=bool)
     best_values, best_rows = [], []
-    for h in range(len(hub_rows)):
-        total = np.array([hub_only[h]])
+    for h in range(len(f.hub_rows)):
+        total = np.array([f.hub_only[0, h]])
         picks = np.zeros((1, 0), dtype=np.intp)
-        for values in tables:
-            order = np.argsort(values[h], kind="stable")[:top]
-            sums = (total[:, None] + values[h][order][None, :]).ravel()
+        for table in f.tables:
+            values = table[0, h]
+            order = np.argsort(values, kind="stable")[:top]
+            sums = (total[:, None] + values[order][None, :]).ravel()
             keep = np.argsort(sums, kind="stable")[:top]
             picks = np.column_stack([picks[keep // len(order)], order[keep % len(order)]])
             total = sums[keep]
-        chosen = np.repeat(rows[h][None], len(total), axis=0)
-        for g, (group, local) in enumerate(zip(groups, settings)):
-            chosen[:, group] = local[picks[:, g]]
+        chosen = np.repeat(base[None], len(total), axis=0)
+        chosen[:, list(f.hub)] = f.hub_rows[h]
+        for g, (group, local) in enumerate(zip(f.groups, f.group_rows)):
+            chosen[:, list(group)] = local[picks[:, g]]
         best_values.append(total)
         best_rows.append(chosen)
     values = np.concatenate(best_values)

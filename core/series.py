@@ -1,0 +1,420 @@
+"""A photo series: one reconstruction per frame, near ends chosen jointly across frames.
+
+Per frame the prior scores near-end choices exactly as for a single photo
+(:mod:`core.ranking`).  Across frames a continuity term links neighbours: for
+each tree segment, ``CONTINUITY_WEIGHT x (1 - cos)`` between its directions in
+consecutive frames (the term :func:`core.prior.continuity_terms` adds for one
+frame).  A segment's direction depends only on its own near flag, so the
+pairwise cost splits per segment; the prior splits into a torso *hub* and
+independent limbs (:func:`core.ranking.factor_tables`).  The series is solved
+by block-coordinate dynamic programming:
+
+1. the hub's settings by Viterbi over the frames, each limb at its best for
+   that hub setting (or at its current choice, after the first sweep);
+2. every limb by Viterbi with the hub fixed, all limbs in one batched pass;
+
+and again until nothing changes (each sweep lowers the total or stops).  The
+scale comes from a per-frame policy; frames whose joints cannot be inferred are
+skipped and reported, never invented.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Any, Iterator, Mapping
+
+import numpy as np
+
+from .dynprog import viterbi
+from .errors import InferenceError, InputError, ScaleError
+from .model import Model
+from .prior import CONTINUITY_WEIGHT
+from . import occlusion, ranking, solver
+
+#: Named policies for the per-frame scale ``s``.
+SCALE_POLICIES = ("min", "constant", "smoothed")
+#: A segment whose ``|dz|`` is below this fraction of its length barely changes when flipped.
+FLIP_MATTERS = 0.2
+_FORBIDDEN = np.inf
+_CHUNK = 512  # frames per vectorized block
+
+
+@dataclass(frozen=True)
+class Flag:
+    """Something the user should look at on ``frame`` (a frame number)."""
+
+    frame: int
+    kind: str      # "flip", "inferred", "confidence", "override", "skipped"
+    detail: str
+
+    def __str__(self) -> str:
+        return f"frame {self.frame}: {self.detail}"
+
+
+@dataclass(frozen=True)
+class Series:
+    """Reconstructed frames (skipped frames are absent; see ``skipped``)."""
+
+    model: Model
+    frames: np.ndarray        # (F,) frame numbers
+    joints: np.ndarray        # (F, J, 3) camera frame, model units, root at z = 0
+    pixels: np.ndarray        # (F, n, 2) the observed pixels, NaN where inferred
+    s: np.ndarray             # (F,)
+    s_min: np.ndarray         # (F,)
+    limiting: np.ndarray      # (F,) tree index of the segment setting s_min
+    near: np.ndarray          # (F, S) True: segment's b joint nearer
+    inferred: np.ndarray      # (F, J)
+    scores: np.ndarray        # (F,) prior penalty of the chosen near ends
+    flags: tuple[Flag, ...]
+    skipped: tuple[Flag, ...]
+    sweeps: int = 0
+
+    def flagged_frames(self) -> list[int]:
+        return sorted({f.frame for f in self.flags})
+
+
+def _frame_label(frames: np.ndarray, f: int) -> int:
+    return int(frames[f])
+
+
+def scales(model: Model, plane: np.ndarray, frames: np.ndarray, policy: Any = "min",
+           window: int = 9, overrides: Mapping[int, float] | None = None,
+           ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """``(s, s_min, limiting)`` per frame under ``policy``.
+
+    * ``"min"``: every frame at its own ``s_min`` (also high enough for hidden
+      middle joints to reach across their gap);
+    * ``"constant"``: one ``s`` for the series, the largest ``s_min`` (a camera
+      and subject that keep their distance);
+    * ``"smoothed"``: a moving maximum of ``s_min`` over ``window`` frames,
+      averaged over the same window, never below a frame's ``s_min``;
+    * ``("height", pixels)``: the constant ``s`` of §3.3 (checked on every frame);
+    * a number: that constant ``s`` (checked).
+
+    ``overrides`` maps frame numbers to a user's ``s`` for that frame.
+    """
+    low, limiting = solver.s_min(model, plane)
+    low = np.maximum(low, occlusion.reach_s_min(model, plane))
+    count = len(low)
+    if isinstance(policy, str) and policy == "min":
+        s = low.copy()
+    elif isinstance(policy, str) and policy == "constant":
+        s = np.full(count, low.max())
+    elif isinstance(policy, str) and policy == "smoothed":
+        if isinstance(window, bool) or not isinstance(window, (int, np.integer)) or window < 1:
+            raise InputError(f"smoothing window must be a whole number of frames >= 1, got {window!r}")
+        half = int(window) // 2
+        padded = np.pad(low, half, mode="edge")
+        envelope = np.lib.stride_tricks.sliding_window_view(padded, 2 * half + 1).max(-1)
+        padded = np.pad(envelope, half, mode="edge")
+        s = np.maximum(np.lib.stride_tricks.sliding_window_view(padded, 2 * half + 1).mean(-1), low)
+    elif isinstance(policy, tuple) and len(policy) == 2 and policy[0] == "height":
+        from .reconstruct import scale_from_height
+        s = np.full(count, scale_from_height(model, policy[1]))
+    elif isinstance(policy, (int, float, np.floating)) and not isinstance(policy, bool):
+        s = solver.as_scale(policy, count)
+        if (s <= 0).any():
+            raise InputError(f"s must be a positive finite number, got {policy!r}")
+    else:
+        raise InputError(f"scale policy must be one of {', '.join(SCALE_POLICIES)}, "
+                         f"('height', pixels) or a number; got {policy!r}"[:300])
+    if overrides:
+        index = {int(n): f for f, n in enumerate(frames)}
+        for number, value in overrides.items():
+            if int(number) not in index:
+                raise InputError(f"s override for frame {number}: the series has no such frame")
+            s[index[int(number)]] = solver.as_scale(value, 1)[0]
+    below = s < low * (1 - solver.ROUNDING)
+    if below.any():
+        f = int(np.flatnonzero(below)[0])
+        seg = model.tree[int(limiting[f])]
+        raise ScaleError(f"frame {_frame_label(frames, f)}: s = {s[f]:.6g} is below s_min = {low[f]:.6g}, "
+                         f"set by segment '{seg.name}'", segment=seg.name, s_min=float(low[f]))
+    return s, low, limiting
+
+
+def _directions(model: Model, plane: np.ndarray, s: np.ndarray) -> np.ndarray:
+    """Unit direction of every tree segment for both near flags: ``(F, S, 2, 3)``."""
+    magnitude = solver.depth_magnitudes(model, plane, s)
+    d2 = solver.apply_rows(model.incidence, plane)  # (F, S, 2) image-plane steps b - a
+    xy = d2 / s[:, None, None]
+    out = np.empty(xy.shape[:2] + (2, 3))
+    out[..., :2] = xy[:, :, None, :]
+    out[:, :, 0, 2] = -magnitude
+    out[:, :, 1, 2] = magnitude
+    return out / model.lengths[None, :, None, None]
+
+
+def _segment_costs(model: Model, directions: np.ndarray, frames: np.ndarray, weight: float) -> np.ndarray:
+    """Pairwise continuity ``(F - 1, S, 2, 2)`` ``[f, k, flag at f, flag at f + 1]``."""
+    cos = np.einsum("fkai,fkbi->fkab", directions[:-1], directions[1:])
+    gaps = np.diff(frames).astype(float)
+    step = max(float(np.median(gaps)), 1.0) if len(gaps) else 1.0
+    scale = weight / len(model.tree) / np.maximum(gaps / step, 1.0)
+    return scale[:, None, None, None] * (1.0 - cos)
+
+
+def _bits(count: int) -> np.ndarray:
+    """``(2^count, count)`` flags of each state, as in :func:`core.ranking.combinations`."""
+    return ranking.combinations(count)
+
+
+def _chain_pairwise(costs: np.ndarray, segments: tuple[int, ...]) -> np.ndarray:
+    """``(F - 1, N, N)`` pairwise cost of a block of ``segments`` from per-segment costs."""
+    bits = _bits(len(segments)).astype(np.intp)
+    out = np.zeros((costs.shape[0], len(bits), len(bits)))
+    for i, k in enumerate(segments):
+        out += costs[:, k][:, bits[:, i][:, None], bits[:, i][None, :]]
+    return out
+
+
+def _allowed(rows: np.ndarray, segments: tuple[int, ...], fixed: np.ndarray, value: np.ndarray) -> np.ndarray:
+    """``(F, N)`` False where a state contradicts a user's fixed near flag."""
+    if not len(segments):
+        return np.ones((fixed.shape[0], len(rows)), dtype=bool)
+    sub_fixed = fixed[:, list(segments)]            # (F, g)
+    sub_value = value[:, list(segments)]
+    clash = sub_fixed[:, None, :] & (rows[None, :, :] != sub_value[:, None, :])
+    return ~clash.any(-1)
+
+
+def choose_near(model: Model, plane: np.ndarray, s: np.ndarray, frames: np.ndarray,
+                continuity: float = 1.0, fixed: np.ndarray | None = None,
+                value: np.ndarray | None = None, max_sweeps: int = 4,
+                ) -> Iterator[tuple[int, int]]:
+    """Generator: near ends ``(F, S)`` of complete image planes, jointly over the series.
+
+    Yields ``(frames done, total)`` while scoring; returns ``(near, scores, sweeps)``.
+    ``continuity`` scales :data:`core.prior.CONTINUITY_WEIGHT` (0: frames independent).
+    ``fixed``/``value`` ``(F, S)``: the user's overrides, which are kept.
+    """
+    count, segs = plane.shape[0], len(model.tree)
+    fixed = np.zeros((count, segs), bool) if fixed is None else fixed
+    value = np.ones((count, segs), bool) if value is None else value
+    hub_only, tables, factors = [], [], None
+    for start in range(0, count, _CHUNK):
+        stop = min(count, start + _CHUNK)
+        factors = ranking.factor_tables(model, plane[start:stop], s[start:stop])
+        hub_only.append(factors.hub_only)
+        tables.append(factors.tables)
+        yield stop, count
+    assert factors is not None
+    hub, hub_rows = factors.hub, factors.hub_rows
+    hub_only_all = np.concatenate(hub_only)
+    groups = list(factors.groups) + [(k,) for k in factors.free]
+    group_rows = list(factors.group_rows) + [_bits(1)] * len(factors.free)
+    zero = np.zeros((count, len(hub_rows), 2))
+    group_tables = [np.concatenate([t[g] for t in tables]) for g in range(len(factors.groups))]
+    group_tables += [zero] * len(factors.free)
+    frame_axis = np.arange(count)
+
+    costs = (_segment_costs(model, _directions(model, plane, s), frames, CONTINUITY_WEIGHT * continuity)
+             if continuity and count > 1 else np.zeros((max(count - 1, 0), segs, 2, 2)))
+    hub_pair = _chain_pairwise(costs, hub)[:, None]
+    states = max(len(r) for r in group_rows) if groups else 1
+    limb_pair = np.full((max(count - 1, 0), len(groups), states, states), _FORBIDDEN)
+    for g, group in enumerate(groups):
+        n = len(group_rows[g])
+        limb_pair[:, g, :n, :n] = _chain_pairwise(costs, group)
+    hub_ok = _allowed(hub_rows, hub, fixed, value)
+    limb_ok = [_allowed(rows, group, fixed, value) for rows, group in zip(group_rows, groups)]
+    for g, ok in enumerate(limb_ok):
+        if not ok.any(-1).all() or not hub_ok.any(-1).all():
+            raise InputError("near-end overrides contradict each other")  # one flag per segment: unreachable
+
+    def total(h: np.ndarray, x: np.ndarray) -> float:
+        value = hub_only_all[frame_axis, h].sum()
+        value += sum(group_tables[g][frame_axis, h, x[:, g]].sum() for g in range(len(groups)))
+        if count > 1:
+            value += hub_pair[np.arange(count - 1), 0, h[:-1], h[1:]].sum()
+            for g in range(len(groups)):
+                value += limb_pair[np.arange(count - 1), g, x[:-1, g], x[1:, g]].sum()
+        return float(value)
+
+    def limbs_for(h: np.ndarray) -> np.ndarray:
+        limb_unary = np.full((count, len(groups), states), _FORBIDDEN)
+        for g, table in enumerate(group_tables):
+            n = len(group_rows[g])
+            limb_unary[:, g, :n] = np.where(limb_ok[g], table[frame_axis, h], _FORBIDDEN)
+        return viterbi(limb_unary, limb_pair)[0] if groups else np.zeros((count, 0), np.intp)
+
+    # Start from every frame's own best (the independent choice), keep whatever lowers the total.
+    independent = np.where(hub_ok, hub_only_all + sum(
+        np.where(limb_ok[g][:, None, :], t, _FORBIDDEN).min(-1) for g, t in enumerate(group_tables)),
+        _FORBIDDEN).argmin(-1)
+    hub_state = independent
+    limb_state = np.stack([np.where(limb_ok[g], t[frame_axis, hub_state], _FORBIDDEN).argmin(-1)
+                           for g, t in enumerate(group_tables)], -1) if groups else np.zeros((count, 0), np.intp)
+    best = total(hub_state, limb_state)
+    sweeps = 0
+    for sweeps in range(1, max_sweeps + 1):
+        unary = hub_only_all.copy()
+        for g, table in enumerate(group_tables):
+            masked = np.where(limb_ok[g][:, None, :], table, _FORBIDDEN)
+            if sweeps > 1 and count > 1:
+                # the limb at its best for each hub setting, given its neighbours' current states
+                n = len(group_rows[g])
+                pair = limb_pair[:, g, :n, :n]
+                around = np.zeros((count, n))
+                around[1:] += pair[np.arange(count - 1), limb_state[:-1, g]]
+                around[:-1] += pair[np.arange(count - 1), :, limb_state[1:, g]]
+                masked = masked + around[:, None, :]
+            unary += masked.min(-1)
+        new_hub = viterbi(np.where(hub_ok, unary, _FORBIDDEN)[:, None, :], hub_pair)[0][:, 0]
+        new_limb = limbs_for(new_hub)
+        value = total(new_hub, new_limb)
+        if not value < best - 1e-12 * max(1.0, abs(best)):
+            break
+        hub_state, limb_state, best = new_hub, new_limb, value
+
+    near = np.ones((count, segs), dtype=bool)
+    near[:, list(hub)] = hub_rows[hub_state]
+    scores = hub_only_all[frame_axis, hub_state].copy()
+    for g, (group, rows) in enumerate(zip(groups, group_rows)):
+        near[:, list(group)] = rows[limb_state[:, g]]
+        scores += group_tables[g][frame_axis, hub_state, limb_state[:, g]]
+    return near, scores, sweeps
+
+
+def _project(model: Model, pose: np.ndarray, s: float, aspect: float) -> np.ndarray:
+    return solver.reproject(model, pose[None], s, aspect)[0]
+
+
+def _usable(model: Model, plane: np.ndarray) -> np.ndarray:
+    """Frames with at least one segment of non-zero image length seen."""
+    d2 = solver.squared_extents(model, plane)
+    return (np.nan_to_num(d2, nan=0.0) > 0).any(-1)
+
+
+def steps(model: Model, pixels: np.ndarray, frames: np.ndarray | None = None, s: Any = "min",
+          aspect: float = 1.0, continuity: float = 1.0, window: int = 9,
+          near_overrides: Mapping[int, Mapping[str, str]] | None = None,
+          s_overrides: Mapping[int, float] | None = None,
+          confidence: np.ndarray | None = None, confidence_drop: float = 0.25,
+          ) -> Iterator[tuple[str, int, int]]:
+    """Generator reconstructing a series; yields ``(stage, done, total)``, returns a :class:`Series`.
+
+    ``pixels`` ``(F, n, 2)`` (NaN: missing, inferred), ``frames`` their numbers
+    (default ``0..F-1``, strictly increasing).  ``near_overrides`` maps a frame
+    number to ``{segment: nearer joint}`` kept as given.  ``confidence``
+    ``(F, n)`` flags frames whose mean confidence falls ``confidence_drop``
+    below the series' median.  Dropping the generator early changes nothing.
+    """
+    pixels = solver.as_points(model, pixels, allow_missing=True)
+    count = len(pixels)
+    frames = np.arange(count) if frames is None else np.asarray(frames)
+    if frames.shape != (count,) or not np.issubdtype(frames.dtype, np.integer):
+        raise InputError(f"frames must be {count} whole frame numbers, got shape {frames.shape}")
+    if count and (np.diff(frames) <= 0).any():
+        f = int(np.flatnonzero(np.diff(frames) <= 0)[0])
+        raise InputError(f"frame numbers must increase: frame {frames[f + 1]} follows frame {frames[f]}")
+    if not (isinstance(continuity, (int, float)) and np.isfinite(continuity) and continuity >= 0):
+        raise InputError(f"continuity weight must be a finite number >= 0, got {continuity!r}")
+    plane = solver.image_plane(model, pixels, aspect)
+    skipped: list[Flag] = []
+    keep = _usable(model, plane)
+    for f in np.flatnonzero(~keep):
+        skipped.append(Flag(int(frames[f]), "skipped", "no segment with both joints located; frame skipped"))
+    index = np.flatnonzero(keep)
+    if not len(index):
+        raise InputError("no frame of the series has a segment with both joints located")
+    frames, pixels, plane = frames[index], pixels[index], plane[index]
+    if confidence is not None:
+        confidence = np.asarray(confidence, float)[index]
+    scale, low, limiting = scales(model, plane, frames, s, window, s_overrides)
+
+    # Hidden joints first (per frame, as for one photo); the completed image plane goes to the DP.
+    fixed = np.zeros((len(frames), len(model.tree)), dtype=bool)
+    value = np.ones_like(fixed)
+    where = {int(n): f for f, n in enumerate(frames)}
+    for number, mapping in (near_overrides or {}).items():
+        if int(number) not in where:
+            raise InputError(f"near-end override for frame {number}: the series has no such frame")
+        f = where[int(number)]
+        row = solver.as_near(model, mapping, 1)[0]
+        for name in mapping:
+            k = model.tree_index(name)
+            fixed[f, k], value[f, k] = True, row[k]
+    inferred = np.zeros((len(frames), len(model.joints)), dtype=bool)
+    incomplete = np.flatnonzero(np.isnan(pixels).any(axis=(1, 2)))
+    completed = plane.copy()
+    lost: list[int] = []
+    for i, f in enumerate(incomplete):
+        try:
+            pose, near_f, inferred[f] = occlusion.infer_frame(model, pixels[f], scale[f], value[f], aspect,
+                                                              int(frames[f]))
+            seen = solver.image_plane(model, _project(model, pose, scale[f], aspect)[None], aspect)
+            ranked = ranking.rank(model, seen[0], scale[f], top=1)
+            start = np.where(fixed[f], value[f], ranked.near[0])
+            pose, _, _ = occlusion.infer_frame(model, pixels[f], scale[f], start, aspect, int(frames[f]))
+            completed[f] = solver.image_plane(model, _project(model, pose, scale[f], aspect)[None], aspect)[0]
+        except InferenceError as error:
+            lost.append(f)
+            skipped.append(Flag(int(frames[f]), "skipped", f"{error}; frame skipped"))
+        yield "infer", i + 1, len(incomplete)
+    if lost:
+        keep = np.setdiff1d(np.arange(len(frames)), lost)
+        if not len(keep):
+            raise InputError("no frame of the series could be reconstructed: " + "; ".join(map(str, skipped))[:500])
+        frames, pixels, completed = frames[keep], pixels[keep], completed[keep]
+        scale, low, limiting = scale[keep], low[keep], limiting[keep]
+        fixed, value, inferred = fixed[keep], value[keep], inferred[keep]
+        confidence = None if confidence is None else confidence[keep]
+    # The inferred joints' pixels can reach a little past s_min: keep every segment feasible.
+    scale = np.maximum(scale, solver.s_min(model, completed)[0])
+
+    chooser = choose_near(model, completed, scale, frames, continuity, fixed, value)
+    while True:
+        try:
+            done, total = next(chooser)
+        except StopIteration as stop:
+            near, scores, sweeps = stop.value
+            break
+        yield "near ends", done, total
+    joints = solver.solve(model, completed, scale, near)
+    flags = _flags(model, frames, completed, scale, near, inferred, fixed, confidence, confidence_drop)
+    yield "done", len(frames), len(frames)
+    return Series(model, frames, joints, pixels, scale, low, limiting, near, inferred, scores,
+                  tuple(flags), tuple(sorted(skipped, key=lambda x: x.frame)), sweeps)
+
+
+def reconstruct_series(model: Model, pixels: np.ndarray, frames: np.ndarray | None = None,
+                       **options: Any) -> Series:
+    """:func:`steps` run to the end."""
+    gen = steps(model, pixels, frames, **options)
+    while True:
+        try:
+            next(gen)
+        except StopIteration as stop:
+            return stop.value
+
+
+def _flags(model: Model, frames: np.ndarray, plane: np.ndarray, s: np.ndarray, near: np.ndarray,
+           inferred: np.ndarray, fixed: np.ndarray, confidence: np.ndarray | None,
+           drop: float) -> list[Flag]:
+    out: list[Flag] = []
+    ratio = solver.depth_magnitudes(model, plane, s) / model.lengths
+    matters = ratio > FLIP_MATTERS
+    flipped = (near[1:] != near[:-1]) & matters[1:] & matters[:-1]
+    for f, k in zip(*np.nonzero(flipped)):
+        seg = model.tree[int(k)]
+        was = seg.b if near[f, k] else seg.a
+        now = seg.b if near[f + 1, k] else seg.a
+        out.append(Flag(int(frames[f + 1]), "flip",
+                        f"segment '{seg.name}' flips: nearer end {was} -> {now}"))
+    for f in np.flatnonzero(inferred.any(-1)):
+        names = [model.joints[j] for j in np.flatnonzero(inferred[f])]
+        out.append(Flag(int(frames[f]), "inferred", "inferred " + ", ".join(names)))
+    for f in np.flatnonzero(fixed.any(-1)):
+        names = [model.tree[k].name for k in np.flatnonzero(fixed[f])]
+        out.append(Flag(int(frames[f]), "override", "near ends set by hand: " + ", ".join(names)))
+    if confidence is not None and len(confidence):
+        seen = np.where(np.isfinite(confidence), confidence, np.nan)
+        counts = np.isfinite(seen).sum(-1)
+        mean = np.where(counts > 0, np.nansum(seen, -1) / np.maximum(counts, 1), 0.0)
+        median = float(np.median(mean))
+        for f in np.flatnonzero(mean < median - drop):
+            out.append(Flag(int(frames[f]), "confidence",
+                            f"mean confidence {mean[f]:.2f} (series median {median:.2f})"))
+    out.sort(key=lambda x: (x.frame, x.kind))
+    return out
