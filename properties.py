@@ -26,6 +26,7 @@ def _figure_of(item):
 
 def _on_near(self, context):
     figure = _figure_of(self)
+    state.record_override(figure, "near", self.name, float(self.near_b), context.scene.frame_current)
     figure.status = state.safe_repose(figure)
 
 
@@ -77,6 +78,7 @@ def _set_s(self, value):
 
 
 def _on_s(self, context):
+    state.record_override(self, "s", "", float(self.s), context.scene.frame_current)
     message = state.safe_repose(self)
     if message:
         self.status = message
@@ -87,6 +89,36 @@ def _on_model(self, context):
         state.sync_segments(self, reset_lengths=True)
     except PhotoPoseError as exc:
         self.status = str(exc)
+
+
+class PHOTOPOSE_PG_photo(bpy.types.PropertyGroup):
+    """One photo of a photo series (shown from its scene frame on)."""
+
+    image: PointerProperty(name="Image", type=bpy.types.Image)
+
+
+class PHOTOPOSE_PG_flag(bpy.types.PropertyGroup):
+    """A series frame worth a look: a near end flips, joints were inferred, confidence dropped."""
+
+    frame: IntProperty(name="Frame", description="Scene frame")
+    kind: StringProperty(name="Kind")
+    detail: StringProperty(name="Detail")
+
+
+class PHOTOPOSE_PG_override(bpy.types.PropertyGroup):
+    """A user's choice on one series frame, kept when the series is solved again."""
+
+    number: IntProperty(name="Keypoint frame", description="Frame number in the imported keypoints")
+    kind: StringProperty(name="Kind", description="'near' (a segment's near end) or 's' (the scale)")
+    segment: StringProperty(name="Segment")
+    value: FloatProperty(name="Value", description="1: the segment's second joint is nearer; or the s value")
+
+
+_SCALE_POLICIES = [("min", "Minimum", "Every frame at its own s_min (Taylor's default)"),
+                   ("constant", "Constant", "One s for the series, the largest s_min: camera and subject "
+                    "keep their distance"),
+                   ("smoothed", "Smoothed", "s_min smoothed over neighbouring frames (never below s_min)"),
+                   ("height", "From Height", "One s from the figure's height in pixels (below)")]
 
 
 class PHOTOPOSE_PG_figure(bpy.types.PropertyGroup):
@@ -109,6 +141,28 @@ class PHOTOPOSE_PG_figure(bpy.types.PropertyGroup):
     constraints: CollectionProperty(type=PHOTOPOSE_PG_constraint)
     constraint_index: IntProperty(name="Constraint")
     minima: CollectionProperty(type=PHOTOPOSE_PG_minimum)
+    # photo series
+    series_start: IntProperty(name="Start Frame", default=1, description="Scene frame of the first keypoint frame")
+    series_step: IntProperty(name="Frame Step", default=1, min=1, soft_max=24,
+                             description="Scene frames from one keypoint frame to the next")
+    series_format: StringProperty(name="Format", description="Format the series was imported from")
+    photos: CollectionProperty(type=PHOTOPOSE_PG_photo)
+    flags: CollectionProperty(type=PHOTOPOSE_PG_flag)
+    flag_index: IntProperty(name="Flag")
+    overrides: CollectionProperty(type=PHOTOPOSE_PG_override)
+    scale_policy: EnumProperty(name="Scale", items=_SCALE_POLICIES, default="min",
+                               description="How each frame's s is chosen")
+    height_px: FloatProperty(name="Height in Pixels", default=400.0, min=1.0, subtype="PIXEL",
+                             description="The figure's height in the photos (for the From Height scale)")
+    continuity: FloatProperty(name="Continuity", default=1.0, min=0.0, soft_max=10.0,
+                              description="How strongly near ends stay the same from frame to frame "
+                              "(0: every frame on its own)")
+    smooth: FloatProperty(name="Smoothing", default=0.0, min=0.0, soft_max=10.0,
+                          description="Gaussian smoothing of the joints over time, in frames (0: off)")
+    root_motion: BoolProperty(name="Root Motion", default=True,
+                              description="The rig's root follows the pelvis across the photo plane")
+    ground: BoolProperty(name="Keep on Ground", default=False,
+                         description="Move the rig up or down so its lowest joint stays on the ground (z = 0)")
 
 
 class PHOTOPOSE_PG_settings(bpy.types.PropertyGroup):
@@ -120,7 +174,8 @@ class PHOTOPOSE_PG_settings(bpy.types.PropertyGroup):
                              description="Draw where the selected segment's limb would go if flipped")
 
 
-classes = (PHOTOPOSE_PG_segment, PHOTOPOSE_PG_constraint, PHOTOPOSE_PG_minimum, PHOTOPOSE_PG_figure,
+classes = (PHOTOPOSE_PG_segment, PHOTOPOSE_PG_constraint, PHOTOPOSE_PG_minimum, PHOTOPOSE_PG_photo,
+           PHOTOPOSE_PG_flag, PHOTOPOSE_PG_override, PHOTOPOSE_PG_figure,
            PHOTOPOSE_PG_settings)
 
 

@@ -16,6 +16,7 @@ import bpy
 import numpy as np
 from mathutils import Matrix, Vector
 
+from ..core.errors import InputError
 from ..core.model import Model
 from ..core.posing import bone_tree
 
@@ -70,6 +71,22 @@ def rest_positions(model: Model, height_m: float) -> dict[str, Vector]:
             raise RuntimeError(f"cannot lay out model '{model.name}'")  # validated models always can
     floor = min(v.z for v in placed.values())
     return {name: v - Vector((0, 0, floor)) for name, v in placed.items()}
+
+
+def check_rig(rig: bpy.types.Object, model: Model) -> None:
+    """Refuse a rig that was not generated for ``model`` with its current lengths."""
+    if rig.type != "ARMATURE":
+        raise InputError(f"object '{rig.name}' is not an armature")
+    if rig.get(RIG_KEY) != model.name:
+        made = rig.get(RIG_KEY)
+        raise InputError(f"rig '{rig.name}' was made for model '{made}', not '{model.name}': create a new rig"
+                         if made else f"armature '{rig.name}' is not a Photo Pose rig: create one with Create Rig")
+    built = list(rig.get(LENGTHS_KEY, []))
+    if len(built) != len(model.lengths) or any(abs(a - b) > 1e-6 * b for a, b in zip(built, model.lengths)):
+        raise InputError(f"the segment lengths changed since rig '{rig.name}' was made: create the rig again")
+    missing = [seg.name for seg in model.tree if seg.name not in rig.data.bones]
+    if missing:
+        raise InputError(f"rig '{rig.name}' has no bone {', '.join(repr(m) for m in missing)}")
 
 
 def create_rig(context: bpy.types.Context, model: Model, height_m: float, name: str) -> bpy.types.Object:

@@ -239,13 +239,7 @@ def repose(fig: Any) -> Reconstruction:
     apply_scale(fig, model, s)
     rig = fig.rig
     if rig is not None and rig.name in fig.id_data.objects:
-        if rig.get(rig_io.RIG_KEY) != model.name:
-            raise InputError(f"rig '{rig.name}' was made for model '{rig.get(rig_io.RIG_KEY)}', "
-                             f"not '{model.name}': create a new rig")
-        built = list(rig.get(rig_io.LENGTHS_KEY, []))
-        if len(built) != len(model.lengths) or any(abs(a - b) > 1e-6 * b for a, b in zip(built, model.lengths)):
-            raise InputError(f"the segment lengths changed since rig '{rig.name}' was made: "
-                             "create the rig again")
+        rig_io.check_rig(rig, model)
         photo = photo_of(fig)
         targets = rig_io.targets_from_reconstruction(photo, model, result.joints[0], s, _depth(photo, model, s))
         rig_io.pose_rig(rig, model, targets)
@@ -280,3 +274,99 @@ def safe_repose(fig: Any) -> str:
     except PhotoPoseError as exc:
         return str(exc)
     return ""
+
+
+# ------------------------------------------------------------------ photo series
+def record_override(fig: Any, kind: str, segment: str, value: float, frame: int) -> None:
+    """In a photo series, remember a near end or ``s`` the user set on the frame shown."""
+    from . import series as series_io
+
+    if not series_io.has_series(fig):
+        return
+    numbers = np.array(fig[series_io.FRAMES], dtype=np.int64)
+    i = series_io.index_at(fig, numbers, frame)
+    if i < 0:
+        return
+    number = int(numbers[i])
+    for item in fig.overrides:
+        if item.number == number and item.kind == kind and item.segment == segment:
+            item.value = value
+            return
+    item = fig.overrides.add()
+    item.number, item.kind, item.segment, item.value = number, kind, segment, value
+
+
+def series_options(fig: Any, model: Model) -> dict[str, Any]:
+    """The figure's series settings and overrides as :func:`core.series.steps` keywords."""
+    near: dict[int, dict[str, str]] = {}
+    s_over: dict[int, float] = {}
+    names = {seg.name: seg for seg in model.tree}
+    for item in fig.overrides:
+        if item.kind == "near" and item.segment in names:
+            seg = names[item.segment]
+            near.setdefault(item.number, {})[seg.name] = seg.b if item.value >= 0.5 else seg.a
+        elif item.kind == "s":
+            s_over[item.number] = item.value
+    policy: Any = fig.scale_policy
+    if policy == "height":
+        policy = ("height", fig.height_px)
+    return dict(s=policy, continuity=fig.continuity, near_overrides=near, s_overrides=s_over)
+
+
+def series_steps(fig: Any):
+    """Generator: solve the figure's series (yields progress), returns the core Series.
+
+    Nothing in the scene changes until the caller writes the result."""
+    from ..core import series as core_series
+    from . import series as series_io
+
+    model = model_of(fig)
+    numbers, pixels, confidence = series_io.stored(fig, model)
+    options = series_options(fig, model)
+    valid = set(int(n) for n in numbers)
+    for number in list(options["near_overrides"]) + list(options["s_overrides"]):
+        if number not in valid:  # the keypoints were imported again without that frame
+            options["near_overrides"].pop(number, None)
+            options["s_overrides"].pop(number, None)
+    confidence = np.where(np.isnan(pixels[..., 0]), np.nan, confidence)
+    return (yield from core_series.steps(model, pixels, numbers, confidence=confidence, **options))
+
+
+def write_series(fig: Any, result: Any) -> None:
+    """Keep a solved series' per-frame near ends and ``s`` on the figure and list its flags."""
+    from . import series as series_io
+
+    fig["series_solved"] = [int(n) for n in result.frames]
+    fig["series_near"] = result.near.astype(int).ravel().tolist()
+    fig["series_s"] = [float(v) for v in result.s]
+    fig["series_s_min"] = [float(v) for v in result.s_min]
+    fig.flags.clear()
+    numbers = np.array(fig[series_io.FRAMES], dtype=np.int64)
+    first = int(numbers[0])
+    for flag in list(result.skipped) + list(result.flags):
+        item = fig.flags.add()
+        item.frame = int(fig.series_start + (flag.frame - first) * fig.series_step)
+        item.kind, item.detail = flag.kind, flag.detail
+
+
+def show_solved(fig: Any, frame: int) -> None:
+    """Show the solved near ends and ``s`` of the series frame at ``frame`` (raw writes: no update)."""
+    from . import series as series_io
+
+    if "series_solved" not in fig.keys() or not series_io.has_series(fig):
+        return
+    solved = np.array(fig["series_solved"], dtype=np.int64)
+    numbers = np.array(fig[series_io.FRAMES], dtype=np.int64)
+    i = series_io.index_at(fig, numbers, frame)
+    if i < 0:
+        return
+    k = int(np.searchsorted(solved, numbers[i]))
+    if k >= len(solved) or solved[k] != numbers[i]:
+        return
+    count = len(fig.segments)
+    near = fig["series_near"][k * count:(k + 1) * count]
+    if len(near) == count:
+        for item, flag in zip(fig.segments, near):
+            item["near_b"] = bool(flag)
+    fig["s_min_value"] = float(fig["series_s_min"][k])
+    fig["s_value"] = float(fig["series_s"][k])

@@ -6,13 +6,13 @@ from __future__ import annotations
 import os
 
 import bpy
-from bpy.props import StringProperty
+from bpy.props import CollectionProperty, EnumProperty, FloatProperty, IntProperty, StringProperty
 from bpy_extras.io_utils import ImportHelper
 
 from ..bridge import photo as photo_io
 from ..bridge import state
 from ..core import jsonio
-from ..core.errors import InputError
+from ..core.errors import InputError, PhotoPoseError
 from ..core.model import Model, load_model, preset_names
 from ..core import solver
 from ..core.reconstruct import parse_points
@@ -63,20 +63,95 @@ class PHOTOPOSE_OT_add_photo(bpy.types.Operator, ImportHelper):
         return {"FINISHED"}
 
 
+_FORMATS = [("auto", "Auto", "Detect the format from the files"),
+            ("reconstruct", "Photo Pose JSON", "One frame in the core's reconstruct format ('points')"),
+            ("openpose", "OpenPose", "OpenPose JSON, one file per frame (BODY_25 or COCO-18)"),
+            ("coco", "COCO", "COCO keypoint annotations or detector results"),
+            ("mediapipe", "MediaPipe", "MediaPipe Pose landmarks (JSON or CSV)"),
+            ("csv", "CSV", "Plain CSV: frame, joint, u, v[, confidence]")]
+
+
 class PHOTOPOSE_OT_import_keypoints(NeedsFigure, bpy.types.Operator, ImportHelper):
-    """Set the joint markers from a JSON file in the core's reconstruct format"""
+    """Set the joint markers from keypoint files: one frame (Photo Pose JSON) or a series
+    (OpenPose, COCO, MediaPipe, CSV; a file, several files or a folder)"""
 
     bl_idname = "photo_pose.import_keypoints"
     bl_label = "Import Keypoints"
     bl_options = {"REGISTER", "UNDO"}
 
-    filter_glob: StringProperty(default="*.json", options={"HIDDEN"})
+    filter_glob: StringProperty(default="*.json;*.csv", options={"HIDDEN"})
+    files: CollectionProperty(type=bpy.types.OperatorFileListElement, options={"HIDDEN", "SKIP_SAVE"})
+    directory: StringProperty(subtype="DIR_PATH", options={"HIDDEN", "SKIP_SAVE"})
+    format: EnumProperty(name="Format", items=_FORMATS, default="auto")
+    min_confidence: FloatProperty(name="Minimum Confidence", default=0.1, min=0.0, max=1.0,
+                                  description="Points less confident than this count as missing (inferred)")
+    person: EnumProperty(name="Person", default="largest",
+                         items=[("largest", "Largest", "The person with the largest bounding box, then the "
+                                 "same person in later frames"),
+                                ("confident", "Most Confident", "The most confident person, then the same person"),
+                                ("index", "By Index", "The person at a fixed index in every frame")])
+    person_index: IntProperty(name="Index", default=0, min=0)
+    on_error: EnumProperty(name="Bad Files", default="stop",
+                           items=[("stop", "Stop", "Refuse the import at the first bad file"),
+                                  ("skip", "Skip", "Leave bad files out and say which")])
+    frame_start: IntProperty(name="Start Frame", default=1, description="Scene frame of the first keypoint frame")
+    frame_step: IntProperty(name="Frame Step", default=1, min=1, description="Scene frames per keypoint frame")
+
+    def _paths(self) -> list[str] | str:
+        folder = bpy.path.abspath(self.directory) if self.directory else ""
+        names = [f.name for f in self.files if f.name]
+        if folder and len(names) > 1:
+            return [os.path.join(folder, n) for n in names]
+        if folder and not names:
+            return folder
+        return bpy.path.abspath(self.filepath)
 
     @reports_errors
     def execute(self, context):
         fig = state.active(context.scene)
         photo = state.photo_of(fig)
-        path = bpy.path.abspath(self.filepath)
+        path = self._paths()
+        single = isinstance(path, str) and os.path.isfile(path)
+        if self.format == "reconstruct" or (self.format == "auto" and single and path.lower().endswith(".json")
+                                            and _is_reconstruct_json(path)):
+            return self._single(context, fig, photo, path)
+        return self._series(context, fig, photo, path)
+
+    def _series(self, context, fig, photo, path):
+        from ..bridge import series as series_io
+        from ..core import keypoints
+
+        model = state.model_of(fig)
+        person = self.person_index if self.person == "index" else self.person
+        loaded = keypoints.load(path, self.format, model=model, min_confidence=self.min_confidence or None,
+                                person=person, on_error=self.on_error)
+        width, height = photo_io.image_size(photo)
+        if loaded.image_size is not None and tuple(loaded.image_size) != (width, height):
+            raise InputError(f"the keypoints are for {loaded.image_size[0]} x {loaded.image_size[1]} px images, "
+                             f"the photo is {width} x {height} px")
+        for f, number in enumerate(loaded.frames):
+            state.check_on_photo(photo, model, loaded.points[f], f"frame {int(number)} ({loaded.sources[f]}): point")
+        # Only now change the scene.
+        series_io.store(fig, loaded, self.frame_start, self.frame_step)
+        fig.flags.clear()
+        for key in ("series_solved", "series_near", "series_s", "series_s_min"):
+            if key in fig.keys():
+                del fig[key]
+        state.sync_segments(fig)
+        scene = context.scene
+        scene.frame_start = self.frame_start
+        scene.frame_end = int(series_io.scene_frames(fig, loaded.frames)[-1])
+        scene.frame_current = self.frame_start
+        series_io.place_markers(context, fig, model)
+        state.set_scale(fig)
+        for warning in loaded.warnings[:3]:
+            self.report({"WARNING"}, warning)
+        more = f" ({len(loaded.warnings)} warnings)" if loaded.warnings else ""
+        self.report({"INFO"}, f"{len(loaded)} frames of {loaded.format} keypoints for model '{model.name}', "
+                              f"scene frames {scene.frame_start}-{scene.frame_end}{more}")
+        return {"FINISHED"}
+
+    def _single(self, context, fig, photo, path):
         doc = jsonio.load(path)
         if not isinstance(doc, dict) or "points" not in doc:
             raise InputError(f"{path}: expected an object with 'points' (and optionally 'model', 'near')")
@@ -111,6 +186,14 @@ class PHOTOPOSE_OT_import_keypoints(NeedsFigure, bpy.types.Operator, ImportHelpe
         seen = int((pixels[:, 0] == pixels[:, 0]).sum())
         self.report({"INFO"}, f"{seen} of {len(model.observed)} joints placed from {os.path.basename(path)}")
         return {"FINISHED"}
+
+
+def _is_reconstruct_json(path: str) -> bool:
+    try:
+        doc = jsonio.load(path)
+    except PhotoPoseError:
+        return False
+    return isinstance(doc, dict) and "points" in doc
 
 
 class PHOTOPOSE_OT_load_model(NeedsFigure, bpy.types.Operator, ImportHelper):

@@ -45,6 +45,19 @@ class PHOTOPOSE_UL_constraints(bpy.types.UIList):
             row.prop(item, "value", text="")
 
 
+class PHOTOPOSE_UL_flags(bpy.types.UIList):
+    """Series frames worth a look"""
+
+    bl_idname = "PHOTOPOSE_UL_flags"
+    _ICONS = {"flip": "ARROW_LEFTRIGHT", "inferred": "GHOST_ENABLED", "confidence": "ERROR",
+              "override": "HAND", "skipped": "CANCEL"}
+
+    def draw_item(self, context, layout, data, item, icon, active_data, active_property, index=0, flt_flag=0):
+        row = layout.row(align=True)
+        row.label(text=str(item.frame), icon=self._ICONS.get(item.kind, "DOT"))
+        row.label(text=item.detail)
+
+
 class PHOTOPOSE_PT_main(bpy.types.Panel):
     bl_idname = "PHOTOPOSE_PT_main"
     bl_label = "Photo Pose"
@@ -117,8 +130,38 @@ class PHOTOPOSE_PT_main(bpy.types.Panel):
         box.operator("photo_pose.create_rig", icon="ADD")
         if conf.rig is not None:
             box.prop(conf, "rig", text="")
+
+        if conf.get("series_frames"):
+            box = layout.box()
+            frames = len(conf["series_frames"])
+            box.label(text=f"7. Series: {frames} frames ({conf.series_format})", icon="RENDER_ANIMATION")
+            row = box.row(align=True)
+            row.prop(conf, "series_start")
+            row.prop(conf, "series_step")
+            box.prop(conf, "scale_policy")
+            if conf.scale_policy == "height":
+                box.prop(conf, "height_px")
+            row = box.row(align=True)
+            row.prop(conf, "continuity")
+            row.prop(conf, "smooth")
+            row = box.row(align=True)
+            row.prop(conf, "root_motion")
+            row.prop(conf, "ground")
+            box.operator("photo_pose.bake_series", icon="KEYINGSET")
+            if len(conf.flags):
+                box.label(text=f"{len(conf.flags)} flagged", icon="INFO")
+                box.template_list("PHOTOPOSE_UL_flags", "", conf, "flags", conf, "flag_index", rows=3)
+                box.operator("photo_pose.jump_to_flag", icon="TIME")
+            if len(conf.overrides):
+                row = box.row()
+                row.label(text=f"{len(conf.overrides)} set by hand", icon="HAND")
+                row.operator("photo_pose.clear_overrides", text="", icon="X")
+            row = box.row(align=True)
+            row.operator("photo_pose.export_animation", text="BVH", icon="EXPORT").kind = "BVH"
+            row.operator("photo_pose.export_animation", text="FBX", icon="EXPORT").kind = "FBX"
         if conf.status:
             layout.label(text=conf.status, icon="ERROR")
 
 
-classes = (PHOTOPOSE_UL_figures, PHOTOPOSE_UL_segments, PHOTOPOSE_UL_constraints, PHOTOPOSE_PT_main)
+classes = (PHOTOPOSE_UL_figures, PHOTOPOSE_UL_segments, PHOTOPOSE_UL_constraints, PHOTOPOSE_UL_flags,
+           PHOTOPOSE_PT_main)

@@ -1,0 +1,223 @@
+# SPDX-License-Identifier: GPL-3.0-or-later
+"""The extension's command line: ``blender -b [scene.blend] -c photo_pose batch ...``.
+
+Registered with ``bpy.utils.register_cli_command``; the same :func:`main` can be
+called with an argv list where Blender runs as a Python module (``bpy``).
+Exit status: 0 done, 2 bad input (one message naming the file, line, joint or
+option on stderr), 130 cancelled (nothing written).
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import sys
+import time
+from typing import Callable, Sequence
+
+import numpy as np
+
+from .core.errors import InputError, PhotoPoseError
+
+PROG = "blender -b [scene.blend] -c photo_pose"
+
+
+class _Parser(argparse.ArgumentParser):
+    def error(self, message: str):  # argparse would sys.exit(2) from inside Blender
+        raise InputError(f"{self.prog}: {message}")
+
+
+def _parser() -> argparse.ArgumentParser:
+    parser = _Parser(prog=PROG, description="Photo Pose from the command line.")
+    sub = parser.add_subparsers(dest="command", parser_class=_Parser)
+    batch = sub.add_parser("batch", help="keypoints of a photo series -> a keyed rig",
+                           description="Turn a series of 2D keypoints (OpenPose, COCO, MediaPipe, CSV) into a "
+                           "keyed rig: near ends chosen jointly over the frames, bulk keyframes, then save "
+                           "and export.  Nothing is written until every frame is solved.")
+    batch.add_argument("--keypoints", required=True, metavar="DIR|FILE",
+                       help="a keypoint file or a folder of them (OpenPose writes one JSON per frame)")
+    batch.add_argument("--format", default="auto", choices=["auto", "openpose", "coco", "mediapipe", "csv"],
+                       help="keypoint format (default: detected from the files)")
+    batch.add_argument("--model", default=None,
+                       help="skeleton preset or model JSON (default: the format's own, e.g. body25 for "
+                       "OpenPose BODY_25; taylor_human gives the paper's 11-bone figure)")
+    batch.add_argument("--rig", default=None, metavar="ARMATURE",
+                       help="a Photo Pose rig in the scene to key (default: generate one)")
+    batch.add_argument("--height", type=float, default=1.75, help="real height of a generated rig, metres")
+    batch.add_argument("--fps", type=int, default=None, help="scene frame rate (default: keep the scene's)")
+    batch.add_argument("--frame-start", type=int, default=1, help="scene frame of the first keypoint frame")
+    batch.add_argument("--step", type=int, default=1, help="scene frames per keypoint frame")
+    batch.add_argument("--scale", default="min",
+                       help="per-frame s: min (default), constant, smoothed, height:PIXELS or a number")
+    batch.add_argument("--continuity", type=float, default=1.0,
+                       help="weight linking near ends of neighbouring frames (0: frames alone)")
+    batch.add_argument("--smooth", type=float, default=0.0, help="Gaussian smoothing over time, in frames")
+    batch.add_argument("--min-confidence", type=float, default=0.1,
+                       help="points less confident than this are missing and inferred (default 0.1)")
+    batch.add_argument("--person", default="largest",
+                       help="several people per frame: largest (default), confident, or an index")
+    batch.add_argument("--on-error", default="stop", choices=["stop", "skip"],
+                       help="a malformed keypoint file stops the batch (default) or is skipped")
+    batch.add_argument("--no-root-motion", action="store_true", help="keep the root in place")
+    batch.add_argument("--ground", action="store_true", help="keep the lowest joint on z = 0")
+    batch.add_argument("--out", required=True, metavar="OUT.blend", help="save the scene here")
+    batch.add_argument("--bvh", default=None, metavar="OUT.bvh", help="also export BVH (Blender's exporter)")
+    batch.add_argument("--fbx", default=None, metavar="OUT.fbx", help="also export FBX (Blender's exporter)")
+    batch.add_argument("--quiet", action="store_true", help="no progress lines")
+    return parser
+
+
+def _scale(text: str):
+    if text in ("min", "constant", "smoothed"):
+        return text
+    if text.startswith("height:"):
+        try:
+            return ("height", float(text.split(":", 1)[1]))
+        except ValueError:
+            raise InputError(f"--scale {text}: height:PIXELS needs a number") from None
+    try:
+        return float(text)
+    except ValueError:
+        raise InputError(f"--scale {text!r}: use min, constant, smoothed, height:PIXELS or a number") from None
+
+
+def _output(path: str | None, option: str) -> str | None:
+    if path is None:
+        return None
+    path = os.path.abspath(path)
+    if not os.path.isdir(os.path.dirname(path)):
+        raise InputError(f"{option} {path}: folder {os.path.dirname(path)} does not exist")
+    return path
+
+
+class Progress:
+    """Progress lines ``stage done/total, rate, ETA`` at most every ``every`` seconds."""
+
+    def __init__(self, quiet: bool = False, every: float = 0.5, stream=None):
+        self.quiet, self.every, self.stream = quiet, every, stream or sys.stdout
+        self.start = time.perf_counter()
+        self.last = -np.inf
+        self.stage = ""
+
+    def __call__(self, stage: str, done: int, total: int) -> None:
+        now = time.perf_counter()
+        if self.quiet or (stage == self.stage and done < total and now - self.last < self.every):
+            return
+        self.stage, self.last = stage, now
+        rate = done / max(now - self.start, 1e-9)
+        eta = (total - done) / rate if rate > 0 and done < total else 0.0
+        print(f"photo_pose: {stage}: {done}/{total} frames, {rate:.0f} frames/s, ETA {eta:.1f} s",
+              file=self.stream, flush=True)
+
+
+def batch(args: argparse.Namespace, progress: Callable[[str, int, int], None]) -> dict:
+    """Run the batch; ``progress`` may raise ``KeyboardInterrupt`` to cancel (nothing is written)."""
+    import bpy
+
+    from .bridge import rig as rig_io
+    from .bridge import series as series_io
+    from .core import keypoints, model as core_model
+    from .core import series as core_series
+
+    start = time.perf_counter()
+    out, bvh, fbx = _output(args.out, "--out"), _output(args.bvh, "--bvh"), _output(args.fbx, "--fbx")
+    if args.step < 1:
+        raise InputError(f"--step {args.step}: must be at least 1")
+    if not (args.height > 0 and np.isfinite(args.height)):
+        raise InputError(f"--height {args.height}: must be a positive number of metres")
+    if args.fps is not None and not 1 <= args.fps <= 1000:
+        raise InputError(f"--fps {args.fps}: must be between 1 and 1000")
+    person = int(args.person) if args.person.isdigit() else args.person
+    scene = bpy.context.scene
+    rig = None
+    model = None
+    if args.rig is not None:
+        rig = bpy.data.objects.get(args.rig)
+        if rig is None or rig.name not in scene.objects:
+            raise InputError(f"--rig {args.rig}: no such object in the scene")
+        model = core_model.load_model(args.model or rig.get(rig_io.RIG_KEY) or "taylor_human")
+    elif args.model is not None:
+        model = core_model.load_model(args.model)
+    loaded = keypoints.load(args.keypoints, args.format, model=model, min_confidence=args.min_confidence or None,
+                            person=person, on_error=args.on_error)
+    model = loaded.model
+    if rig is not None:
+        rig_io.check_rig(rig, model)
+    progress("read", len(loaded), len(loaded))
+    confidence = np.where(np.isnan(loaded.points[..., 0]), np.nan, loaded.confidence)
+    gen = core_series.steps(model, loaded.points, loaded.frames, s=_scale(args.scale),
+                            continuity=args.continuity, confidence=confidence)
+    while True:
+        try:
+            stage, done, total = next(gen)
+        except StopIteration as stop:
+            result = stop.value
+            break
+        progress(stage, done, total)
+    # Everything is solved: only now change the scene and write files.
+    frames = args.frame_start + (result.frames - result.frames[0]) * args.step
+    if rig is None:
+        rig = rig_io.create_rig(bpy.context, model, args.height, "PhotoPoseRig")
+    stage = series_io.Stage(args.height, root_motion=not args.no_root_motion,
+                            ground=0.0 if args.ground else None)
+    world = series_io.targets(model, result, stage)
+    keys = series_io.bake(rig, model, frames, world, args.smooth)
+    progress("keys", len(frames), len(frames))
+    if args.fps is not None:
+        scene.render.fps = args.fps
+    scene.frame_start, scene.frame_end = int(frames[0]), int(frames[-1])
+    scene.frame_set(int(frames[0]))
+    written = []
+    bpy.ops.wm.save_as_mainfile(filepath=out, check_existing=False)
+    written.append(out)
+    for path, kind in ((bvh, "BVH"), (fbx, "FBX")):
+        if path is not None:
+            series_io.export(bpy.context, rig, path, kind, int(frames[0]), int(frames[-1]))
+            written.append(path)
+    return {"frames": len(result.frames), "keys": keys, "rig": rig.name, "model": model.name,
+            "inferred_frames": int(result.inferred.any(-1).sum()),
+            "inferred_joints": int(result.inferred.sum()),
+            "flagged_frames": len(result.flagged_frames()), "skipped": [str(f) for f in result.skipped],
+            "warnings": list(loaded.warnings), "seconds": time.perf_counter() - start, "written": written,
+            "format": loaded.format}
+
+
+def main(argv: Sequence[str] | None = None, progress: Callable[[str, int, int], None] | None = None) -> int:
+    """``photo_pose`` command: returns the exit status (never raises on bad input)."""
+    argv = list(sys.argv[1:] if argv is None else argv)
+    parser = _parser()
+    try:
+        if not argv or argv[0] in ("-h", "--help"):
+            parser.print_help()
+            return 0
+        if argv[0] == "batch" and any(a in ("-h", "--help") for a in argv[1:]):
+            parser.parse_args(["batch", "--help"])  # prints the batch help, then exits
+        args = parser.parse_args(argv)
+        report = batch(args, progress or Progress(args.quiet))
+    except SystemExit as done:  # --help
+        return int(done.code or 0)
+    except KeyboardInterrupt:
+        print("photo_pose: cancelled; nothing was written", file=sys.stderr)
+        return 130
+    except PhotoPoseError as exc:
+        print(f"photo_pose: error: {exc}", file=sys.stderr)
+        return 2
+    except OSError as exc:
+        print(f"photo_pose: error: {getattr(exc, 'filename', '') or 'file'}: {exc.strerror or exc}", file=sys.stderr)
+        return 2
+    for line in report["warnings"][:20]:
+        print(f"photo_pose: warning: {line}", file=sys.stderr)
+    for line in report["skipped"]:
+        print(f"photo_pose: skipped {line}", file=sys.stderr)
+    print(f"photo_pose: done: {report['frames']} frames ({report['format']}, model {report['model']}) keyed on "
+          f"'{report['rig']}' ({report['keys']} keys); {report['inferred_joints']} joints inferred in "
+          f"{report['inferred_frames']} frames; {report['flagged_frames']} frames flagged; "
+          f"{len(report['skipped'])} skipped; {report['seconds']:.2f} s")
+    for path in report["written"]:
+        print(f"photo_pose: wrote {path}")
+    return 0
+
+
+def cli_command(argv: Sequence[str]) -> int:
+    """The function registered with ``bpy.utils.register_cli_command``."""
+    return main(list(argv))

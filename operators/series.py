@@ -1,0 +1,221 @@
+# SPDX-License-Identifier: GPL-3.0-or-later
+"""A photo series: solve every frame and bake the rig, jump to flagged frames, export."""
+
+from __future__ import annotations
+
+import time
+
+import bpy
+from bpy.props import EnumProperty, StringProperty
+from bpy_extras.io_utils import ExportHelper
+
+from ..bridge import rig as rig_io
+from ..bridge import series as series_io
+from ..bridge import state
+from ..core.errors import InputError, PhotoPoseError
+from .common import figure_ready, reports_errors
+
+#: Seconds of work per timer tick of the modal bake (the UI stays responsive between).
+TICK = 0.05
+
+
+def _series_ready(cls, context) -> bool:
+    if not figure_ready(cls, context):
+        return False
+    if not series_io.has_series(state.active(context.scene)):
+        cls.poll_message_set("Import keypoints for a series of frames first")
+        return False
+    return True
+
+
+def _finish(context, fig, result) -> tuple[int, bpy.types.Object]:
+    """Write a solved series into the scene: per-frame choices, flags, the rig and its keys."""
+    model = result.model
+    rig = fig.rig
+    if rig is None or rig.name not in context.scene.objects:
+        rig = rig_io.create_rig(context, model, fig.height, f"{fig.name}Rig")
+        fig.rig = rig
+    photo = state.photo_of(fig)
+    s_ref = max(fig.s, fig.get("s_min_value", 0.0)) or float(result.s[0])
+    state.apply_scale(fig, model, s_ref)
+    context.view_layer.update()
+    stage = series_io.Stage(fig.height, photo=photo, depth=state._depth(photo, model, s_ref),
+                            root_motion=fig.root_motion, ground=0.0 if fig.ground else None)
+    world = series_io.targets(model, result, stage)
+    frames = series_io.scene_frames(fig, result.frames)
+    keys = series_io.bake(rig, model, frames, world, fig.smooth)
+    state.write_series(fig, result)
+    return keys, rig
+
+
+class PHOTOPOSE_OT_bake_series(bpy.types.Operator):
+    """Solve every frame of the series (near ends chosen jointly across frames) and key the rig.
+    Esc cancels and leaves the scene as it was"""
+
+    bl_idname = "photo_pose.bake_series"
+    bl_label = "Solve & Bake Series"
+    bl_options = {"REGISTER", "UNDO"}
+
+    @classmethod
+    def poll(cls, context):
+        return _series_ready(cls, context)
+
+    def _summary(self, context, fig, result, keys, rig, seconds):
+        frames = len(result.frames)
+        inferred = int(result.inferred.any(-1).sum())
+        message = (f"baked {frames} frames onto '{rig.name}' ({keys} keys) in {seconds:.2f} s; "
+                   f"{inferred} frames with inferred joints, {len(result.flagged_frames())} flagged, "
+                   f"{len(result.skipped)} skipped")
+        self.report({"WARNING"} if result.skipped else {"INFO"}, message)
+
+    @reports_errors
+    def execute(self, context):
+        fig = state.active(context.scene)
+        start = time.perf_counter()
+        gen = state.series_steps(fig)
+        while True:
+            try:
+                next(gen)
+            except StopIteration as stop:
+                result = stop.value
+                break
+        keys, rig = _finish(context, fig, result)
+        self._summary(context, fig, result, keys, rig, time.perf_counter() - start)
+        return {"FINISHED"}
+
+    def invoke(self, context, event):
+        if context.window is None:
+            return self.execute(context)
+        try:
+            self._gen = state.series_steps(state.active(context.scene))
+        except PhotoPoseError as exc:
+            self.report({"ERROR"}, str(exc))
+            return {"CANCELLED"}
+        self._start = time.perf_counter()
+        wm = context.window_manager
+        self._timer = wm.event_timer_add(0.01, window=context.window)
+        wm.progress_begin(0, 1000)
+        wm.modal_handler_add(self)
+        return {"RUNNING_MODAL"}
+
+    def _end(self, context):
+        wm = context.window_manager
+        wm.event_timer_remove(self._timer)
+        wm.progress_end()
+        context.workspace.status_text_set(None)
+
+    def modal(self, context, event):
+        if event.type == "ESC":
+            self._gen.close()
+            self._end(context)
+            self.report({"WARNING"}, "series bake cancelled: nothing was changed")
+            return {"CANCELLED"}
+        if event.type != "TIMER":
+            return {"PASS_THROUGH"}
+        deadline = time.perf_counter() + TICK
+        try:
+            while time.perf_counter() < deadline:
+                stage, done, total = next(self._gen)
+        except StopIteration as stop:
+            self._end(context)
+            fig = state.active(context.scene)
+            try:
+                keys, rig = _finish(context, fig, stop.value)
+            except PhotoPoseError as exc:
+                self.report({"ERROR"}, str(exc))
+                return {"CANCELLED"}
+            self._summary(context, fig, stop.value, keys, rig, time.perf_counter() - self._start)
+            return {"FINISHED"}
+        except PhotoPoseError as exc:
+            self._end(context)
+            self.report({"ERROR"}, str(exc))
+            return {"CANCELLED"}
+        context.window_manager.progress_update(int(1000 * done / max(total, 1)))
+        context.workspace.status_text_set(f"Photo Pose: {stage} {done}/{total} — Esc to cancel")
+        return {"RUNNING_MODAL"}
+
+
+class PHOTOPOSE_OT_jump_to_flag(bpy.types.Operator):
+    """Go to the frame of the selected flag"""
+
+    bl_idname = "photo_pose.jump_to_flag"
+    bl_label = "Go to Flagged Frame"
+    bl_options = {"REGISTER"}
+
+    @classmethod
+    def poll(cls, context):
+        fig = state.active_or_none(context.scene)
+        if fig is None or not len(fig.flags):
+            cls.poll_message_set("No flagged frames")
+            return False
+        return True
+
+    def execute(self, context):
+        fig = state.active(context.scene)
+        flag = fig.flags[min(max(fig.flag_index, 0), len(fig.flags) - 1)]
+        context.scene.frame_set(flag.frame)
+        return {"FINISHED"}
+
+
+class PHOTOPOSE_OT_clear_overrides(bpy.types.Operator):
+    """Forget the near ends and scales set by hand on series frames"""
+
+    bl_idname = "photo_pose.clear_overrides"
+    bl_label = "Clear Overrides"
+    bl_options = {"REGISTER", "UNDO"}
+
+    @classmethod
+    def poll(cls, context):
+        fig = state.active_or_none(context.scene)
+        if fig is None or not len(fig.overrides):
+            cls.poll_message_set("No overrides")
+            return False
+        return True
+
+    def execute(self, context):
+        fig = state.active(context.scene)
+        count = len(fig.overrides)
+        fig.overrides.clear()
+        self.report({"INFO"}, f"cleared {count} overrides; Solve & Bake again to use the automatic choices")
+        return {"FINISHED"}
+
+
+class PHOTOPOSE_OT_export_animation(bpy.types.Operator, ExportHelper):
+    """Export the rig's animation with Blender's BVH or FBX exporter"""
+
+    bl_idname = "photo_pose.export_animation"
+    bl_label = "Export Animation"
+    bl_options = {"REGISTER"}
+
+    filename_ext = ".bvh"
+    filter_glob: StringProperty(default="*.bvh;*.fbx", options={"HIDDEN"})
+    kind: EnumProperty(name="Format", items=[("BVH", "BVH", "Biovision hierarchy"), ("FBX", "FBX", "Autodesk FBX")],
+                       default="BVH")
+
+    @classmethod
+    def poll(cls, context):
+        fig = state.active_or_none(context.scene)
+        if fig is None or fig.rig is None or fig.rig.animation_data is None:
+            cls.poll_message_set("Bake the series first")
+            return False
+        return True
+
+    def check(self, context):
+        self.filename_ext = "." + self.kind.lower()
+        return super().check(context)
+
+    @reports_errors
+    def execute(self, context):
+        fig = state.active(context.scene)
+        path = bpy.path.ensure_ext(bpy.path.abspath(self.filepath), "." + self.kind.lower())
+        rig = fig.rig
+        keyed = [frame for frames in series_io.anim.keyed_frames(rig).values() for frame in frames]
+        if not keyed:
+            raise InputError(f"rig '{rig.name}' has no keys to export: bake the series first")
+        series_io.export(context, rig, path, self.kind, int(min(keyed)), int(max(keyed)))
+        self.report({"INFO"}, f"exported {rig.name} frames {int(min(keyed))}-{int(max(keyed))} to {path}")
+        return {"FINISHED"}
+
+
+classes = (PHOTOPOSE_OT_bake_series, PHOTOPOSE_OT_jump_to_flag, PHOTOPOSE_OT_clear_overrides,
+           PHOTOPOSE_OT_export_animation)

@@ -1,0 +1,180 @@
+"""The photo-series workflow inside Blender (bpy as a module or ``blender -b --python``).
+
+``e2e_series.py ZIP USER_DIR SAMPLE_DIR OUT_DIR`` where SAMPLE_DIR is ``samples/walk``
+(OpenPose BODY_25 files, rendered photos and ``truth.json``).  Prints one
+``RESULT {json}`` line with everything the pytest side asserts on:
+
+* the batch command (``cli.main``) -> .blend, BVH, FBX; keys per curve; bone
+  directions against the reconstruction; accuracy against the truth;
+* baking again replaces keys instead of duplicating them;
+* bad input -> exit 2 with a message naming the file / option, scene unchanged;
+* a cancelled batch -> exit 130, nothing written, scene unchanged;
+* the UI path: add photo, import the folder of keypoints, scrub (markers follow),
+  flip a near end on a frame (an override that survives Solve & Bake), export.
+"""
+
+from __future__ import annotations
+
+import glob
+import json
+import os
+import sys
+
+from harness import args, install, isolate, submodule
+
+zip_path, user_dir, sample_dir, out_dir = args()[:4]
+isolate(user_dir)
+
+import bpy  # noqa: E402
+import numpy as np  # noqa: E402
+
+report: dict = {"version": bpy.app.version_string}
+report["install"] = install(zip_path, user_dir)
+cli = submodule("cli")
+anim = submodule("bridge.anim")
+series_io = submodule("bridge.series")
+state = submodule("bridge.state")
+core_model = submodule("core.model")
+core_series = submodule("core.series")
+keypoints = submodule("core.keypoints")
+evaluate = submodule("core.evaluate")
+posing = submodule("core.posing")
+model = core_model.load_model("taylor_human")
+truth = json.load(open(os.path.join(sample_dir, "truth.json")))
+files = sorted(glob.glob(os.path.join(sample_dir, "*_keypoints.json")))
+
+
+def scene_state() -> dict:
+    return {"objects": sorted(o.name for o in bpy.data.objects), "actions": sorted(a.name for a in bpy.data.actions)}
+
+
+def keys_of(rig) -> dict:
+    return {f"{path}[{i}]": frames.tolist() for (path, i), frames in anim.keyed_frames(rig).items()}
+
+
+def bone_direction_error(rig, frames, result, every=6) -> float:
+    """Largest angle (degrees) between a posed bone and its reconstructed segment, over frames."""
+    worst = 0.0
+    stage = series_io.Stage(1.75)
+    world = series_io.targets(model, result, stage)
+    for i in range(0, len(frames), every):
+        bpy.context.scene.frame_set(int(frames[i]))
+        for k, seg in enumerate(model.tree):
+            pb = rig.pose.bones[seg.name]
+            got = np.array((rig.matrix_world @ pb.tail) - (rig.matrix_world @ pb.head))
+            want = world[i, model.seg_b[k]] - world[i, model.seg_a[k]]
+            c = float(got @ want / np.linalg.norm(got) / np.linalg.norm(want))
+            worst = max(worst, float(np.degrees(np.arccos(np.clip(c, -1, 1)))))
+    return worst
+
+
+# ---------------------------------------------------------------- the batch command
+before = scene_state()
+blend, bvh, fbx = (os.path.join(out_dir, n) for n in ("walk.blend", "walk.bvh", "walk.fbx"))
+lines: list = []
+code = cli.main(["batch", "--keypoints", sample_dir, "--model", "taylor_human", "--fps", "24",
+                 "--out", blend, "--bvh", bvh, "--fbx", fbx, "--quiet"])
+report["batch_code"] = code
+report["batch_files"] = [os.path.isfile(p) and os.path.getsize(p) > 0 for p in (blend, bvh, fbx)]
+rig = bpy.data.objects["PhotoPoseRig"]
+keys = keys_of(rig)
+report["curves"] = len(keys)
+report["keys_per_curve"] = sorted({len(v) for v in keys.values()})
+report["key_frames"] = [min(min(v) for v in keys.values()), max(max(v) for v in keys.values())]
+report["fps"] = bpy.context.scene.render.fps
+
+loaded = keypoints.load(sample_dir, model=model, min_confidence=0.1)
+result = core_series.reconstruct_series(model, loaded.points, loaded.frames)
+frames = 1 + (result.frames - result.frames[0])
+report["direction_error_deg"] = bone_direction_error(rig, frames, result)
+# quaternion keys are sign-continuous
+curves = anim.keys(rig)
+worst_dot = 1.0
+for seg in model.tree:
+    path = f'pose.bones["{seg.name}"].rotation_quaternion'
+    q = np.stack([curves[(path, i)][:, 1] for i in range(4)], -1)
+    worst_dot = min(worst_dot, float((q[1:] * q[:-1]).sum(-1).min()))
+report["worst_quaternion_dot"] = worst_dot
+report["inferred"] = [model.joints[j] for j in np.flatnonzero(result.inferred.any(0))]
+
+# accuracy against the truth: per frame, similarity-aligned RMS over the observed joints
+per_frame = {int(entry["frame"]): entry for entry in truth["per_frame"]}
+rms = []
+for i, number in enumerate(result.frames):
+    cam = per_frame[int(number)]["joints_camera"]
+    want = np.array([cam[n] for n in model.observed])
+    got = result.joints[i, :len(model.observed)] * truth["metres_per_model_unit"]
+    rms.append(float(evaluate.rms(evaluate.align_similarity(got, want), want)))
+report["rms_cm"] = 100 * float(np.mean(rms))
+true_near = np.array([[per_frame[int(n)]["near"][seg.name] == seg.b for seg in model.tree] for n in result.frames])
+report["near_accuracy"] = float((true_near == result.near).mean())
+
+# ---------------------------------------------------------------- bake again: replaced, not duplicated
+code2 = cli.main(["batch", "--keypoints", sample_dir, "--model", "taylor_human", "--rig", "PhotoPoseRig",
+                  "--out", blend, "--quiet"])
+report["rebake_code"] = code2
+report["rebake_keys_per_curve"] = sorted({len(v) for v in keys_of(rig).values()})
+report["rebake_rigs"] = sorted(o.name for o in bpy.data.objects if o.type == "ARMATURE")
+
+# ---------------------------------------------------------------- bad input leaves the scene alone
+before = scene_state()
+keys_before = keys_of(rig)
+bad = os.path.join(out_dir, "bad")
+os.makedirs(bad, exist_ok=True)
+for f in files[:3]:
+    with open(f) as src, open(os.path.join(bad, os.path.basename(f)), "w") as dst:
+        dst.write(src.read())
+with open(os.path.join(bad, os.path.basename(files[1])), "w") as dst:
+    dst.write('{"version": 1.3, "people": [{"pose_keypoints_2d": [1, 2, ')  # truncated
+import io  # noqa: E402
+import contextlib  # noqa: E402
+
+cases = {
+    "truncated": ["batch", "--keypoints", bad, "--model", "taylor_human", "--out", blend, "--quiet"],
+    "missing": ["batch", "--keypoints", os.path.join(out_dir, "nowhere"), "--out", blend, "--quiet"],
+    "bad_model": ["batch", "--keypoints", sample_dir, "--model", "octopus", "--out", blend, "--quiet"],
+    "bad_rig": ["batch", "--keypoints", sample_dir, "--rig", "Nope", "--out", blend, "--quiet"],
+    "bad_out": ["batch", "--keypoints", sample_dir, "--out", os.path.join(out_dir, "no", "x.blend"), "--quiet"],
+    "bad_option": ["batch", "--keypoints", sample_dir, "--out", blend, "--frobnicate"],
+    "bad_scale": ["batch", "--keypoints", sample_dir, "--model", "taylor_human", "--scale", "0.001",
+                  "--out", blend, "--quiet"],
+}
+report["bad"] = {}
+for name, argv in cases.items():
+    err = io.StringIO()
+    with contextlib.redirect_stderr(err):
+        status = cli.main(argv)
+    report["bad"][name] = [status, err.getvalue().strip().splitlines()[-1] if err.getvalue().strip() else ""]
+skip_err = io.StringIO()
+with contextlib.redirect_stderr(skip_err):
+    report["skip_code"] = cli.main(["batch", "--keypoints", bad, "--model", "taylor_human", "--on-error", "skip",
+                                    "--out", os.path.join(out_dir, "skip.blend"), "--quiet",
+                                    "--rig", "PhotoPoseRig"])
+report["skip_stderr"] = skip_err.getvalue()
+keys_after_skip = keys_of(rig)
+# the skip run re-baked scene frames 1 and 3 (frame 2's file was bad): keys of that range are
+# replaced, every key outside it survives
+report["rebaked_range"] = sorted({f for v in keys_after_skip.values() for f in v if f <= 3})
+report["keys_kept_outside_range"] = all(
+    [f for f in keys_before[c] if f > 3] == [f for f in keys_after_skip[c] if f > 3] for c in keys_before)
+
+
+def cancel(stage, done, total):
+    if stage == "near ends":
+        raise KeyboardInterrupt
+
+
+before = scene_state()
+keys_before = keys_of(rig)
+cancelled = os.path.join(out_dir, "cancelled.blend")
+err = io.StringIO()
+with contextlib.redirect_stderr(err):
+    report["cancel_code"] = cli.main(["batch", "--keypoints", sample_dir, "--model", "taylor_human",
+                                      "--rig", "PhotoPoseRig", "--out", cancelled], progress=cancel)
+report["cancel_message"] = err.getvalue().strip()
+report["cancel_wrote"] = os.path.exists(cancelled)
+report["cancel_scene_unchanged"] = scene_state() == before and keys_of(rig) == keys_before
+report["help_code"] = cli.main(["batch", "--help"])
+
+print("RESULT " + json.dumps(report))
+sys.stdout.flush()
