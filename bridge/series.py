@@ -75,7 +75,7 @@ def show_frame(fig: Any, model: Model, frame: int) -> None:
     """Move the markers to the keypoints of the series frame shown at ``frame`` (no undo step,
     no operator: safe in a frame-change handler).  Joints missing there are hidden."""
     photo = fig.photo
-    if photo is None or not has_series(fig):
+    if photo is None or photo.data is None or not has_series(fig) or 0 in tuple(photo.data.size):
         return
     numbers = np.array(fig[FRAMES], dtype=np.int64)
     n = len(model.observed)
@@ -91,7 +91,8 @@ def show_frame(fig: Any, model: Model, frame: int) -> None:
         u, v = row[model.observed.index(joint)]
         missing = u != u
         if not missing:
-            marker.location.xy = photo_io.pixel_to_local(photo, float(u), float(v))
+            local = photo_io.pixel_to_local(photo, float(u), float(v))
+            marker.location.x, marker.location.y = local.x, local.y
         marker.hide_viewport = missing
 
 

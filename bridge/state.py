@@ -185,7 +185,12 @@ def set_scale(fig: Any, s: float | None = None) -> float:
     """
     _, _, low, limiting = scale_bounds(fig)
     fig["s_min_value"], fig["limiting"] = low, limiting
-    fig.s = low if s is None else s
+    value = low if s is None else s
+    fig.status = "" if value >= low else f"s cannot go below s_min = {low:.4g} (set by segment '{limiting}')"
+    fig["s_value"] = max(value, low)  # a raw write: not the user's override of a series frame
+    message = safe_repose(fig)
+    if message:
+        fig.status = message
     return fig.s
 
 

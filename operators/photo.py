@@ -32,20 +32,36 @@ class PHOTOPOSE_OT_add_photo(bpy.types.Operator, ImportHelper):
 
     filter_glob: StringProperty(default="*.png;*.jpg;*.jpeg;*.tif;*.tiff;*.bmp;*.exr;*.webp", options={"HIDDEN"})
     filter_image: bpy.props.BoolProperty(default=True, options={"HIDDEN"})
+    files: CollectionProperty(type=bpy.types.OperatorFileListElement, options={"HIDDEN", "SKIP_SAVE"})
+    directory: StringProperty(subtype="DIR_PATH", options={"HIDDEN", "SKIP_SAVE"})
+
+    def _paths(self) -> list[str]:
+        """The file picked, or every image picked (a photo series, in natural order)."""
+        folder = bpy.path.abspath(self.directory) if self.directory else ""
+        names = [f.name for f in self.files if f.name]
+        if folder and len(names) > 1:
+            from ..core.keypoints import files as natural
+
+            return [os.path.abspath(os.path.join(folder, n)) for n in sorted(names, key=natural.natural_key)]
+        return [os.path.abspath(bpy.path.abspath(self.filepath))]
 
     @reports_errors
     def execute(self, context):
-        path = bpy.path.abspath(self.filepath)
-        if not os.path.isfile(path):
-            raise InputError(f"{path}: no such file")
+        paths = self._paths()
+        images = []
         try:
-            image = bpy.data.images.load(path, check_existing=True)
-        except RuntimeError:
-            raise InputError(f"{path}: not an image Blender can read") from None
-        if tuple(image.size) == (0, 0):
-            if image.users == 0:
-                bpy.data.images.remove(image)
-            raise InputError(f"{path}: not an image Blender can read")
+            for path in paths:  # every image readable, or nothing changes
+                images.append(_load_image(path))
+                if tuple(images[-1].size) != tuple(images[0].size):
+                    raise InputError(f"{path}: {images[-1].size[0]} x {images[-1].size[1]} px, but "
+                                     f"{os.path.basename(paths[0])} is {images[0].size[0]} x {images[0].size[1]} px; "
+                                     "a photo series needs one image size")
+        except PhotoPoseError:
+            for image in images:
+                if image.users == 0:
+                    bpy.data.images.remove(image)
+            raise
+        image = images[0]
         photo = photo_io.create_photo(context, image, INITIAL_SIZE_M)
         camera = photo_io.create_camera(context, photo)
         settings = context.scene.photo_pose
@@ -57,10 +73,28 @@ class PHOTOPOSE_OT_add_photo(bpy.types.Operator, ImportHelper):
             fig.model = previous.model
         settings.figure_index = len(settings.figures) - 1
         fig.photo, fig.camera = photo, camera
+        if len(images) > 1:
+            for each in images:
+                fig.photos.add().image = each
         context.scene.camera = camera
         state.sync_segments(fig)
-        self.report({"INFO"}, f"added photo {image.name} ({image.size[0]} x {image.size[1]} px)")
+        series = f", the first of {len(images)} photos" if len(images) > 1 else ""
+        self.report({"INFO"}, f"added photo {image.name} ({image.size[0]} x {image.size[1]} px{series})")
         return {"FINISHED"}
+
+
+def _load_image(path: str) -> bpy.types.Image:
+    if not os.path.isfile(path):
+        raise InputError(f"{path}: no such file")
+    try:
+        image = bpy.data.images.load(path, check_existing=True)
+    except RuntimeError:
+        raise InputError(f"{path}: not an image Blender can read") from None
+    if tuple(image.size) == (0, 0):
+        if image.users == 0:
+            bpy.data.images.remove(image)
+        raise InputError(f"{path}: not an image Blender can read")
+    return image
 
 
 _FORMATS = [("auto", "Auto", "Detect the format from the files"),

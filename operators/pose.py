@@ -72,6 +72,7 @@ class PHOTOPOSE_OT_flip_near_end(NeedsFigure, bpy.types.Operator):
             raise InputError(f"no segment '{self.segment}' in the near-end list")
         item = items[self.segment]
         item["near_b"] = not item.near_b
+        state.record_override(fig, "near", item.name, float(item.near_b), context.scene.frame_current)
         state.repose(fig)
         return {"FINISHED"}
 

@@ -62,7 +62,7 @@ def test_installed_extension_runs_its_core_and_unregisters_cleanly(python, exten
         (False, True, False)
     assert report["numpy"].startswith("1.26")        # what Blender 4.2-5.0 ship
     assert report["typed_error"] == "ScaleError"
-    assert len(report["empty_scene"]) == 14               # every operator the extension has
+    assert len(report["empty_scene"]) == 18               # every operator the extension has
     for name, outcome in report["empty_scene"].items():   # nothing to act on: unavailable or an error
         assert outcome in (["poll"], ["ERROR"], ["CANCELLED"]), (name, outcome)
 
@@ -166,3 +166,59 @@ def test_blender_bench_script_runs():
                          timeout=300, cwd=ROOT)
     assert out.returncode == 0, out.stdout[-2000:] + out.stderr[-2000:]
     assert "one update (solve + re-pose): median" in out.stdout and "core solve alone" in out.stdout
+
+
+WALK = ROOT / "samples" / "walk"
+
+
+@pytest.mark.parametrize("python", PYTHONS or [None], ids=lambda p: Path(p).parent.parent.name if p else "none")
+def test_photo_series_end_to_end(python, extension_zip, tmp_path):
+    """The batch command, re-baking, bad input, cancelling, and the series UI path (import a folder,
+    scrub, override a near end, Solve & Bake, export, save and reload)."""
+    if python is None:
+        pytest.skip("no bpy venv configured (PHOTOPOSE_BPY_PYTHONS): run the suite with tools/test.sh")
+    out_dir = tmp_path / "out"
+    out_dir.mkdir()
+    out = subprocess.run([python, str(ROOT / "tests" / "blender" / "e2e_series.py"), str(extension_zip),
+                          str(tmp_path / "user"), str(WALK), str(out_dir)], capture_output=True, text=True,
+                         timeout=600, cwd=ROOT / "tests" / "blender")
+    assert out.returncode == 0, out.stdout[-3000:] + out.stderr[-3000:]
+    assert "Traceback" not in out.stdout + out.stderr, (out.stdout + out.stderr)[-3000:]
+    check_series(json.loads(next(l for l in out.stdout.splitlines() if l.startswith("RESULT "))[len("RESULT "):]))
+
+
+def check_series(r: dict) -> None:
+    """The assertions on ``tests/blender/e2e_series.py``'s report (any Blender build)."""
+    assert r["batch_code"] == 0 and r["batch_files"] == [True, True, True]
+    assert r["curves"] == 11 * 4 + 15   # a quaternion per bone; location for the 5 unconnected bones
+    assert r["keys_per_curve"] == [48] and r["key_frames"] == [1.0, 48.0] and r["fps"] == 24
+    assert r["direction_error_deg"] < 0.05          # float32 keys; the solve itself is exact
+    assert r["worst_quaternion_dot"] >= 0.0         # sign-continuous
+    assert r["inferred"] == ["left_elbow"]          # the sample's one undetected keypoint
+    assert r["rms_cm"] < 12.0 and r["near_accuracy"] > 0.6
+    assert r["rebake_code"] == 0 and r["rebake_keys_per_curve"] == [48] and r["rebake_rigs"] == ["PhotoPoseRig"]
+    bad = r["bad"]
+    assert all(code == 2 for code, _ in bad.values()), bad
+    assert "walk_000000000001_keypoints.json: line 1, column 58" in bad["truncated"][1]
+    assert "nowhere" in bad["missing"][1] and "'octopus'" in bad["bad_model"][1]
+    assert "--rig Nope" in bad["bad_rig"][1] and "--out" in bad["bad_out"][1]
+    assert "--frobnicate" in bad["bad_option"][1] and "below s_min" in bad["bad_scale"][1]
+    assert r["skip_code"] == 0 and "skipped" in r["skip_stderr"] and "walk_000000000001" in r["skip_stderr"]
+    assert r["rebaked_range"] == [1.0, 3.0] and r["keys_kept_outside_range"]
+    assert r["cancel_code"] == 130 and "nothing was written" in r["cancel_message"]
+    assert not r["cancel_wrote"] and r["cancel_scene_unchanged"]
+    assert r["help_code"] == 0
+    ui = r["ui"]
+    for key in ("add_photo", "import", "bake", "flip", "rebake", "export_bvh", "export_fbx", "jump"):
+        assert ui[key][0] == ["FINISHED"], (key, ui[key])
+    assert ui["frame_range"] == [1, 48] and ui["photos"] == 48 and ui["photo_at_11"] == "walk_000000000010.png"
+    assert ui["scrub_marker_error_px"] < 1e-3
+    assert ui["hidden_marker_hidden"] and ui["shown_again"]
+    assert ui["rig_keys"] == [48] and ui["rebake_keys"] == [48] and ui["flags"] >= 1
+    assert ui["overrides"] == [[10, "near", "left_forearm", ui["overrides"][0][3]]]
+    assert ui["override_kept"]
+    assert ui["exported"] == [True, True]
+    assert ui["bad_import"][0] == ["ERROR"] and "line 1, column 58" in ui["bad_import"][1]
+    assert ui["bad_import_unchanged"]
+    assert ui["reload"]["frames"] == 48 and ui["reload"]["marker_error_px"] < 1e-3
+    assert ui["reload"]["overrides"] == 1 and ui["reload"]["keys"] == [48]

@@ -22,7 +22,7 @@ import sys
 
 from harness import args, install, isolate, submodule
 
-zip_path, user_dir, sample_dir, out_dir = args()[:4]
+zip_path, user_dir, sample_dir, out_dir = (os.path.abspath(a) for a in args()[:4])
 isolate(user_dir)
 
 import bpy  # noqa: E402
@@ -175,6 +175,79 @@ report["cancel_message"] = err.getvalue().strip()
 report["cancel_wrote"] = os.path.exists(cancelled)
 report["cancel_scene_unchanged"] = scene_state() == before and keys_of(rig) == keys_before
 report["help_code"] = cli.main(["batch", "--help"])
+
+# ---------------------------------------------------------------- the UI path
+def run(op, **kw):
+    import io as _io
+    buf = _io.StringIO()
+    try:
+        with contextlib.redirect_stderr(buf):
+            out = op(**kw)
+        return [sorted(out), buf.getvalue()]
+    except RuntimeError as exc:  # an operator's report of type ERROR
+        return [["ERROR"], str(exc)]
+
+
+bpy.ops.wm.read_homefile(use_empty=True)
+scene = bpy.context.scene
+ui = {}
+first_png = os.path.join(sample_dir, "walk_000000000000.png")
+pngs = sorted(os.path.basename(p) for p in glob.glob(os.path.join(sample_dir, "walk_*.png")))
+ui["add_photo"] = run(bpy.ops.photo_pose.add_photo, filepath=first_png, directory=sample_dir,
+                      files=[{"name": n} for n in pngs])
+fig = scene.photo_pose.figures[0]
+# a folder: the loader leaves truth.json out (with a warning); a list of all PNGs becomes the photo series
+ui["import"] = run(bpy.ops.photo_pose.import_keypoints, directory=sample_dir, format="openpose", frame_start=1)
+ui["frame_range"] = [scene.frame_start, scene.frame_end]
+photo = fig.photo
+photo_io = submodule("bridge.photo")
+numbers, pixels, _ = series_io.stored(fig, model)
+scene.frame_set(11)
+markers = photo_io.markers(photo)
+errors = [np.hypot(*(np.array(photo_io.local_to_pixel(photo, m.location)) - pixels[10, model.observed.index(j)]))
+          for j, m in markers.items() if not np.isnan(pixels[10, model.observed.index(j), 0])]
+ui["scrub_marker_error_px"] = float(max(errors))
+ui["photos"] = len(fig.photos)
+ui["photo_at_11"] = os.path.basename(photo.data.filepath)
+scene.frame_set(21)   # keypoint frame 20: the left elbow was not detected
+ui["hidden_marker_hidden"] = markers["left_elbow"].hide_viewport
+scene.frame_set(11)
+ui["shown_again"] = not markers["left_elbow"].hide_viewport
+ui["bake"] = run(bpy.ops.photo_pose.bake_series)
+rig = fig.rig
+ui["rig_keys"] = sorted({len(v) for v in keys_of(rig).values()})
+ui["flags"] = len(fig.flags)
+# flip a near end on frame 11 by hand: an override, kept when baking again
+scene.frame_set(11)
+k = [seg.name for seg in model.tree].index("left_forearm")
+before_flip = bool(fig.segments[k].near_b)
+ui["flip"] = run(bpy.ops.photo_pose.flip_near_end, segment="left_forearm")
+ui["overrides"] = [(o.number, o.kind, o.segment, o.value) for o in fig.overrides]
+ui["rebake"] = run(bpy.ops.photo_pose.bake_series)
+solved = np.array(fig["series_near"]).reshape(-1, len(model.tree))
+ui["override_kept"] = bool(solved[10, k]) == (not before_flip)
+ui["rebake_keys"] = sorted({len(v) for v in keys_of(rig).values()})
+ui["export_bvh"] = run(bpy.ops.photo_pose.export_animation, filepath=os.path.join(out_dir, "ui.bvh"), kind="BVH")
+ui["export_fbx"] = run(bpy.ops.photo_pose.export_animation, filepath=os.path.join(out_dir, "ui.fbx"), kind="FBX")
+ui["exported"] = [os.path.isfile(os.path.join(out_dir, n)) for n in ("ui.bvh", "ui.fbx")]
+# bad series input leaves the scene alone
+before = scene_state()
+ui["bad_import"] = run(bpy.ops.photo_pose.import_keypoints, directory=bad, format="openpose")
+ui["bad_import_unchanged"] = scene_state() == before and len(series_io.stored(fig, model)[0]) == len(numbers)
+ui["jump"] = run(bpy.ops.photo_pose.jump_to_flag)
+# save and reload: the series, its choices and the scrubbing survive
+path = os.path.join(out_dir, "ui.blend")
+bpy.ops.wm.save_as_mainfile(filepath=path)
+bpy.ops.wm.open_mainfile(filepath=path)
+scene = bpy.context.scene
+fig = scene.photo_pose.figures[0]
+scene.frame_set(31)
+markers = photo_io.markers(fig.photo)
+errors = [np.hypot(*(np.array(photo_io.local_to_pixel(fig.photo, m.location)) - pixels[30, model.observed.index(j)]))
+          for j, m in markers.items()]
+ui["reload"] = {"frames": len(series_io.stored(fig, model)[0]), "marker_error_px": float(max(errors)),
+                "overrides": len(fig.overrides), "keys": sorted({len(v) for v in keys_of(fig.rig).values()})}
+report["ui"] = ui
 
 print("RESULT " + json.dumps(report))
 sys.stdout.flush()
