@@ -222,3 +222,18 @@ def check_series(r: dict) -> None:
     assert ui["bad_import_unchanged"]
     assert ui["reload"]["frames"] == 48 and ui["reload"]["marker_error_px"] < 1e-3
     assert ui["reload"]["overrides"] == 1 and ui["reload"]["keys"] == [48]
+
+
+def test_demo_series_runs_and_reports_its_accuracy(extension_zip, tmp_path):
+    """tools/demo_series.py (the README's main job) writes its files and prints the accuracy."""
+    python = next((p for p in PYTHONS if "5.0.1" in p), None)
+    if python is None:
+        pytest.skip("no bpy 5.0.1 venv configured (PHOTOPOSE_BPY_PYTHONS): run the suite with tools/test.sh")
+    out = subprocess.run([python, str(ROOT / "tools" / "demo_series.py"), str(extension_zip), "--out", str(tmp_path)],
+                         capture_output=True, text=True, timeout=300, cwd=ROOT)
+    assert out.returncode == 0, out.stdout[-2000:] + out.stderr[-2000:]
+    assert "Traceback" not in out.stdout + out.stderr
+    for name in ("walk.blend", "walk.bvh", "overlay_0000.png", "overlay_0020.png", "novel_view.png"):
+        assert (tmp_path / name).stat().st_size > 0, name
+    assert "joint RMS: mean" in out.stdout and "near ends right:" in out.stdout
+    assert "inferred joints: left_elbow (frame 20)" in out.stdout

@@ -3,6 +3,7 @@
 #   .venv               numpy, pytest, hypothesis, matplotlib (requirements-dev.txt)
 #   .venv-bpy-4.2.0     Blender 4.2.0 LTS as a Python module (the oldest supported)
 #   .venv-bpy-5.0.1     Blender 5.0.1 as a Python module (the newest; also Blender's extension tool)
+# PHOTOPOSE_BPY_VERSIONS="5.0.1" limits the bpy venvs (the demo needs only the newest).
 set -euo pipefail
 ROOT="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
 PYTHON="${PYTHON:-python3}"
@@ -34,7 +35,7 @@ if [ "${PHOTOPOSE_WITH_BPY:-1}" = "1" ]; then
   # Blender as a Python module: the oldest supported (4.2 LTS) and the newest wheel for Python 3.11.
   # numpy 1.26.4 is what real Blender 4.2-5.0 ship (bpy 4.2.0 would otherwise pull numpy 2).
   PYTHONS=""
-  for version in 4.2.0 5.0.1; do
+  for version in ${PHOTOPOSE_BPY_VERSIONS:-4.2.0 5.0.1}; do
     make_venv "$ROOT/.venv-bpy-$version" "bpy==$version numpy==1.26.4" "bpy==$version" "numpy==1.26.4"
     PYTHONS="${PYTHONS:+$PYTHONS:}$ROOT/.venv-bpy-$version/bin/python"
   done
