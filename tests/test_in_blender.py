@@ -237,3 +237,14 @@ def test_demo_series_runs_and_reports_its_accuracy(extension_zip, tmp_path):
         assert (tmp_path / name).stat().st_size > 0, name
     assert "joint RMS: mean" in out.stdout and "near ends right:" in out.stdout
     assert "inferred joints: left_elbow (frame 20)" in out.stdout
+
+
+def test_series_bench_script_runs():
+    """tools/bench_series.py keeps working on a short series (it prints timings; nothing is asserted)."""
+    python = next((p for p in PYTHONS if "5.0.1" in p), None)
+    if python is None:
+        pytest.skip("no bpy 5.0.1 venv configured (PHOTOPOSE_BPY_PYTHONS): run the suite with tools/test.sh")
+    out = subprocess.run([python, str(ROOT / "tools" / "bench_series.py"), "--frames", "300", "--insert-frames", "30"],
+                         capture_output=True, text=True, timeout=300, cwd=ROOT)
+    assert out.returncode == 0, out.stdout[-2000:] + out.stderr[-2000:]
+    assert "end to end:" in out.stdout and "keyframe_insert per frame" in out.stdout and "ratio" in out.stdout

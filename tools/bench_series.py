@@ -1,0 +1,104 @@
+"""Headless Blender benchmark of a photo series: keypoints -> keyed 11-bone rig.
+
+Run with a bpy venv (tools/setup.sh makes them):
+  .venv-bpy-5.0.1/bin/python tools/bench_series.py [--frames 10000]
+The keypoints are the bundled walk (samples/walk, 48 frames) repeated to the frame
+count.  It times the series solve (near ends jointly over the frames), the bone
+solve and the bulk F-Curve write, end to end, and the per-frame
+``keyframe_insert`` approach on 1,000 frames beside the bulk write of the same
+frames.  Prints; asserts nothing.
+"""
+
+from __future__ import annotations
+
+import argparse
+import glob
+import os
+import resource
+import subprocess
+import sys
+import tempfile
+import time
+import tracemalloc
+
+ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+sys.path.insert(0, os.path.join(ROOT, "tests", "blender"))
+import harness  # noqa: E402
+
+parser = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+parser.add_argument("--frames", type=int, default=10_000)
+parser.add_argument("--insert-frames", type=int, default=1_000)
+args = parser.parse_args(harness.args())
+
+work = tempfile.mkdtemp(prefix="photo-pose-bench-")
+harness.isolate(os.path.join(work, "user"))
+import bpy  # noqa: E402
+import numpy as np  # noqa: E402
+
+tool = os.environ.get("PHOTOPOSE_BLENDER_EXT") or os.path.join(
+    ROOT, ".venv-bpy-5.0.1", "lib", "python3.11", "site-packages", "bpy", "5.0", "scripts", "addons_core",
+    "bl_pkg", "cli", "blender_ext.py")
+subprocess.run([sys.executable, tool, "build", "--source-dir", ROOT, "--output-dir", work], check=True,
+               capture_output=True)
+harness.install(glob.glob(os.path.join(work, "photo_pose-*.zip"))[0], os.path.join(work, "user"))
+keypoints = harness.submodule("core.keypoints")
+core_series = harness.submodule("core.series")
+series_io = harness.submodule("bridge.series")
+rig_io = harness.submodule("bridge.rig")
+model = harness.submodule("core.model").load_model("taylor_human")
+
+walk = keypoints.load(os.path.join(ROOT, "samples", "walk"), model=model, min_confidence=0.1)
+complete = ~np.isnan(walk.points).any(axis=(1, 2))
+cycle = walk.points[complete]
+pixels = np.concatenate([cycle] * (args.frames // len(cycle) + 1))[:args.frames]
+numbers = np.arange(args.frames)
+bpy.ops.wm.read_homefile(use_empty=True)
+rig = rig_io.create_rig(bpy.context, model, 1.75, "BenchRig")
+
+
+def timed(fn):
+    start = time.perf_counter()
+    out = fn()
+    return time.perf_counter() - start, out
+
+
+tracemalloc.start()
+t_solve, result = timed(lambda: core_series.reconstruct_series(model, pixels, numbers))
+t_targets, world = timed(lambda: series_io.targets(model, result, series_io.Stage(1.75)))
+frames = 1 + numbers
+t_bake, keys = timed(lambda: series_io.bake(rig, model, frames, world))
+_, peak = tracemalloc.get_traced_memory()
+tracemalloc.stop()
+total = t_solve + t_targets + t_bake
+print(f"Blender {bpy.app.version_string}: {args.frames} frames -> keyed {len(model.tree)}-bone rig ({keys} keys)")
+print(f"  series solve (near ends jointly over frames, {result.sweeps} sweeps): {t_solve:.3f} s")
+print(f"  world targets:                                     {t_targets:.3f} s")
+print(f"  bone solve + bulk F-Curve write:                   {t_bake:.3f} s")
+print(f"  end to end:                                        {total:.3f} s")
+print(f"  peak Python/numpy memory (tracemalloc): {peak / 2**20:.0f} MiB; "
+      f"process max RSS {resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024:.0f} MiB")
+
+# keyframe_insert per frame vs the bulk write, on the same first frames
+n = min(args.insert_frames, args.frames)
+chain = series_io.chain_of(rig, model)
+posing = harness.submodule("core.posing")
+inverse = np.array(rig.matrix_world.inverted())
+local = world[:n] @ inverse[:3, :3].T + inverse[:3, 3]
+quats, locs = posing.solve(chain, local)
+quats = posing.continuous(quats)
+slow_rig = rig_io.create_rig(bpy.context, model, 1.75, "InsertRig")
+start = time.perf_counter()
+for f in range(n):
+    for b, name in enumerate(chain.names):
+        pb = slow_rig.pose.bones[name]
+        pb.rotation_quaternion = quats[f, b]
+        pb.keyframe_insert("rotation_quaternion", frame=f + 1, group=name)
+        if not chain.connected[b]:
+            pb.location = locs[f, b]
+            pb.keyframe_insert("location", frame=f + 1, group=name)
+t_insert = time.perf_counter() - start
+fast_rig = rig_io.create_rig(bpy.context, model, 1.75, "BulkRig")
+t_bulk, _ = timed(lambda: series_io.bake(fast_rig, model, frames[:n], world[:n]))
+print(f"{n} frames: keyframe_insert per frame {t_insert:.3f} s, bulk bake {t_bulk:.3f} s "
+      f"(ratio {t_insert / t_bulk:.0f}x)")
+print(f"  command: {os.path.basename(sys.executable)} tools/bench_series.py --frames {args.frames}")
