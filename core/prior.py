@@ -139,11 +139,28 @@ def _carry(vector: np.ndarray, rest: np.ndarray, target: np.ndarray, fallback_ax
     return np.where(c < -1 + 1e-6, flipped, rotated)
 
 
-def term_values(model: Model, poses: np.ndarray, previous: np.ndarray | None = None) -> np.ndarray:
+def _select(idx: _Indexed, which: np.ndarray) -> _Indexed:
+    """The prior restricted to the terms ``which`` (a mask over hinges, limits, twists, view)."""
+    counts = [len(idx.hinge[0]), len(idx.limit[0]), len(idx.twist[0]), len(idx.view_segments) if idx.view else 0]
+    edges = np.cumsum([0] + counts)
+    masks = [which[edges[i]:edges[i + 1]] for i in range(4)]
+    return _Indexed(idx.up, idx.left, tuple(c[masks[0]] for c in idx.hinge), tuple(c[masks[1]] for c in idx.limit),
+                    tuple(c[masks[2]] for c in idx.twist), idx.view if masks[3].any() else 0.0,
+                    idx.view_segments[masks[3]] if idx.view else idx.view_segments)
+
+
+def term_values(model: Model, poses: np.ndarray, previous: np.ndarray | None = None,
+                which: np.ndarray | None = None) -> np.ndarray:
     """Every prior term of every pose, ``(..., T)``: hinges, limits, twists, then (with
-    ``previous``) one continuity term per tree segment.  :func:`penalty` is their sum."""
+    ``previous``) one continuity term per tree segment.  :func:`penalty` is their sum.
+
+    ``which`` (booleans over the terms without continuity, in that order)
+    evaluates only those terms, in the same order.
+    """
     parts: list[np.ndarray] = []
     idx = _indexed(model)
+    if idx is not None and which is not None:
+        idx = _select(idx, np.asarray(which, dtype=bool))
     if idx is not None:
         comp = np.ascontiguousarray(np.moveaxis(poses, -1, 0))
         frame = _frame3(idx, comp)

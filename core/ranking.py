@@ -173,15 +173,22 @@ def factor_tables(model: Model, plane: np.ndarray, s: np.ndarray,
         probes.append(grid.reshape(-1, count))
         group_rows.append(local)
     frames = plane.shape[0]
-    values = term_values(model, combination_poses(model, plane, np.asarray(s, float), np.concatenate(probes)),
-                         previous)
-    hub_only = values[:, :len(hub_rows)][..., group_of_term == -1].sum(-1)
-    tables, start = [], len(hub_rows)
-    for i, local in enumerate(group_rows):
-        size = len(hub_rows) * len(local)
-        block = values[:, start:start + size][..., group_of_term == i].sum(-1)
-        tables.append(block.reshape(frames, len(hub_rows), len(local)))
-        start += size
+    s = np.asarray(s, float)
+    prior_terms = len(deps) - (len(model.tree) if previous is not None else 0)
+
+    def block_sum(rows: np.ndarray, group: int) -> np.ndarray:
+        """Sum of the terms of ``group`` (-1: the hub's own) over probe ``rows``: ``(F, P)``."""
+        mask = group_of_term == group
+        if not mask.any():
+            return np.zeros((frames, len(rows)))
+        poses = combination_poses(model, plane, s, rows)
+        if previous is not None:  # continuity terms: evaluate everything, keep the block's
+            return term_values(model, poses, previous)[..., mask].sum(-1)
+        return term_values(model, poses, None, mask[:prior_terms]).sum(-1)
+
+    hub_only = block_sum(probes[0], -1)
+    tables = [block_sum(block, i).reshape(frames, len(hub_rows), len(local))
+              for i, (block, local) in enumerate(zip(probes[1:], group_rows))]
     touched = set(hub).union(*groups) if groups else set(hub)
     free = tuple(k for k in range(count) if k not in touched)
     return Factors(tuple(hub), tuple(tuple(g) for g in groups), free, hub_rows, tuple(group_rows),
