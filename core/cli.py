@@ -1,6 +1,6 @@
 """``python3 -m core``: the core's command line.
 
-Subcommands: ``reconstruct``, ``models``, ``table1``, ``bench``, ``nearends``, ``keypoints``.
+Subcommands: ``reconstruct``, ``models``, ``table1``, ``bench``, ``nearends``, ``seriesbench``, ``keypoints``.
 Bad input prints one message naming the problem on stderr and exits with
 status 2, printing nothing on stdout.
 """
@@ -167,16 +167,20 @@ def build_parser() -> argparse.ArgumentParser:
     kp.set_defaults(run=_keypoints)
     sub.add_parser("nearends", add_help=False,
                    help="near-end ranking accuracy on a BVH motion capture clip (--bvh FILE; see --help)")
+    sub.add_parser("seriesbench", add_help=False,
+                   help="a BVH clip filmed by fixed cameras: near ends over a series vs frame by frame")
     return parser
 
 
 def main(argv: Sequence[str] | None = None) -> int:
     argv = list(sys.argv[1:] if argv is None else argv)
-    if argv[:1] == ["nearends"]:  # its options belong to core.mocap_bench
-        from .mocap_bench import main as nearends
-
+    if argv[:1] in (["nearends"], ["seriesbench"]):  # their options belong to their modules
+        if argv[0] == "nearends":
+            from .mocap_bench import main as bench_main
+        else:
+            from .series_bench import main as bench_main
         try:
-            return nearends(argv[1:])
+            return bench_main(argv[1:])
         except PhotoPoseError as exc:
             print(f"error: {exc}", file=sys.stderr)
             return EXIT_BAD_INPUT

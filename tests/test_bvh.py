@@ -318,3 +318,18 @@ def test_core_cli_nearends_runs_the_benchmark(tmp_path) -> None:
     missing = subprocess.run([sys.executable, "-m", "core", "nearends", "--bvh", str(tmp_path / "none.bvh")],
                              cwd=root, capture_output=True, text=True)
     assert missing.returncode == 2 and missing.stdout == "" and "none.bvh" in missing.stderr
+
+
+def test_series_benchmark_on_synthetic_clip(tmp_path, capsys) -> None:
+    from core import series_bench
+    from core.cli import main
+
+    path = tmp_path / "clip.bvh"
+    path.write_text(cmu_like_clip(12))
+    result = series_bench.run(str(path), cameras=2, seed=0, noise_px=0.0, frames_step=1)
+    assert result["frames"] == 12 and set(result["methods"]) == {"series", "frames alone"}
+    for m in result["methods"].values():
+        assert 0.0 <= m["near_accuracy"] <= 1.0 and m["rms_cm"] >= 0.0
+    assert main(["seriesbench", "--bvh", str(path), "--cameras", "1", "--step", "3"]) == 0
+    assert "frames alone" in capsys.readouterr().out
+    assert main(["seriesbench", "--bvh", str(tmp_path / "missing.bvh")]) == 2
