@@ -12,6 +12,10 @@ In each:
 * the single-photo end to end, headless (``blender -b``), with the same checks as bpy's: once
   installed by the harness, once installed as a user does (``--command extension install-file -r
   user_default``) and found enabled as ``bl_ext.user_default.photo_pose`` by the next Blender;
+* the headless batch command on that install: ``blender -b -c photo_pose batch`` (``--help``; the
+  bundled walk, 48 OpenPose frames, to .blend + BVH + FBX, the .blend then opened by a second
+  Blender and its rig, action, keys and frame rate checked; a missing folder exits 2), with the
+  batch's wall time printed per binary;
 * undo in a real window under Xvfb (bpy as a module has no window, so no undo);
 * the real UI driven with xdotool: joints placed with clicks through the camera view (one
   skipped with a right click), the sidebar's own buttons clicked (Auto Near Ends, Create Rig),
@@ -30,6 +34,7 @@ from __future__ import annotations
 import json
 import os
 import random
+import re
 import shutil
 import signal
 import subprocess
@@ -45,16 +50,17 @@ from test_in_blender import check_single_photo
 
 ROOT = Path(__file__).resolve().parent.parent
 SAMPLE = ROOT / "samples" / "taylor_pose.json"
+WALK = ROOT / "samples" / "walk"                    # 48 OpenPose BODY_25 frames
 LOCAL = os.environ.get("BLENDER")
 TARGETS = ["local"] if LOCAL else ["trixie", "sid"]
 OPTIONAL = {"sid"}          # may be uninstallable on a given day; trixie may not
 SCRIPTS = ("harness.py", "e2e_single_photo.py", "e2e_installed.py", "gui_undo.py", "fake_layout.py",
-           "gui_clicks.py", "gui_locate.py", "gui_drive.py", "gui_clicks.sh")
+           "gui_clicks.py", "gui_locate.py", "gui_drive.py", "gui_clicks.sh", "check_batch_blend.py")
 RUN_TIMEOUT = 300           # seconds for one Blender run (a loaded 2-core machine)
 
 
-def loud(request, message: str) -> None:
-    """Say it on stderr, past pytest's capture, and again in the warnings summary."""
+def say(request, message: str) -> None:
+    """Say it on stderr, past pytest's capture (so it shows in the test output, pass or fail)."""
     capture = request.config.pluginmanager.getplugin("capturemanager")
     if capture is not None:
         with capture.global_and_fixture_disabled():
@@ -62,6 +68,11 @@ def loud(request, message: str) -> None:
             sys.stderr.flush()
     else:
         sys.stderr.write(f"\n*** {message}\n")
+
+
+def loud(request, message: str) -> None:
+    """Say it past pytest's capture, and again in the warnings summary."""
+    say(request, message)
     warnings.warn(message, UserWarning, stacklevel=2)
 
 
@@ -226,17 +237,25 @@ def test_real_blender_headless_end_to_end(runner, built_zip):
     check_single_photo(report)
 
 
-def test_real_blender_install_file_then_end_to_end(runner, built_zip):
-    """As a user installs it: ``--command extension install-file -r user_default -e ZIP`` into the
-    temporary user folders, then a new ``blender -b`` finds it enabled from the saved preferences
-    (not ``--factory-startup``, which ignores them) and the end to end passes on that install."""
-    user = "installed"
+def install_file(runner, built_zip, user: str) -> Path:
+    """``blender --command extension install-file -r user_default -e ZIP`` into ``user``'s temporary
+    folders (``BLENDER_USER_*``), as a user installs it: the next Blender run with the same folders
+    finds it enabled from the saved preferences.  Returns the installed package's folder (outside)."""
     install = runner.run([runner.blender(), "--command", "extension", "install-file", "-r", "user_default",
                           "-e", str(built_zip)], user=user)
     assert install.returncode == 0, install.stdout[-2000:] + install.stderr[-2000:]
     assert "Traceback" not in install.stdout + install.stderr, install.stdout + install.stderr
     package = runner.outside / user / "extensions" / "user_default" / "photo_pose"
     assert (package / "blender_manifest.toml").is_file(), sorted(p.name for p in package.parent.glob("*"))
+    return package
+
+
+def test_real_blender_install_file_then_end_to_end(runner, built_zip):
+    """As a user installs it: ``--command extension install-file -r user_default -e ZIP`` into the
+    temporary user folders, then a new ``blender -b`` finds it enabled from the saved preferences
+    (not ``--factory-startup``, which ignores them) and the end to end passes on that install."""
+    user = "installed"
+    install_file(runner, built_zip, user)
     work = runner.inside / "installed-e2e"
     (runner.outside / "installed-e2e").mkdir()
     out = runner.run([runner.blender(), "-b", "--python-exit-code", "1", "--python",
@@ -251,6 +270,81 @@ def test_real_blender_install_file_then_end_to_end(runner, built_zip):
     report = _result(out)
     assert report["install"] == ["FINISHED"]
     check_single_photo(report)
+
+
+def _no_traceback(out: subprocess.CompletedProcess) -> None:
+    text = out.stdout + out.stderr
+    assert "Traceback" not in text, text[-4000:]
+
+
+def test_real_blender_batch_command(runner, built_zip, request):
+    """The headless batch command as a user runs it, after ``install-file`` (not
+    ``--factory-startup``, which ignores the preferences that enable the extension):
+    ``blender -b -c photo_pose batch --help``; the bundled walk (48 OpenPose frames) to a .blend,
+    BVH and FBX; the .blend opened by a second Blender and checked from Blender's own state
+    (``check_batch_blend.py``); a missing keypoint folder exits 2 with one error line.  The
+    batch run's wall time is printed per binary, never asserted."""
+    user = "batch"
+    install_file(runner, built_zip, user)
+    shutil.copytree(WALK, runner.outside / "walk")
+    (runner.outside / "batch-out").mkdir()
+    walk, work = runner.inside / "walk", runner.inside / "batch-out"
+    command = [runner.blender(), "-b", "-c", "photo_pose", "batch"]
+
+    helped = runner.run(command + ["--help"], user=user)
+    assert helped.returncode == 0, (helped.stdout + helped.stderr)[-4000:]
+    _no_traceback(helped)
+    for option in ("--keypoints", "--out", "--bvh", "--fbx", "--model"):
+        assert option in helped.stdout, (option, helped.stdout[-4000:])
+
+    blend, bvh, fbx = (work / f"walk.{ext}" for ext in ("blend", "bvh", "fbx"))
+    started = time.monotonic()
+    batch = runner.run(command + ["--keypoints", str(walk), "--model", "taylor_human", "--fps", "24",
+                                  "--out", str(blend), "--bvh", str(bvh), "--fbx", str(fbx)], user=user)
+    wall = time.monotonic() - started
+    # the summary, not the solver's own "done" stage (``photo_pose: done: 48/48 frames, ...``)
+    done = [l for l in batch.stdout.splitlines() if re.match(r"photo_pose: done: \d+ frames \(", l)]
+    say(request, f"REAL BLENDER '{runner.target}': photo_pose batch on samples/walk (48 frames, .blend + BVH + "
+                 f"FBX) took {wall:.1f} s wall time, Blender's start and exit included; its own summary: "
+                 f"{done[-1] if done else '(none)'}")
+    print(f"batch wall time on {runner.target}: {wall:.2f} s")
+    assert batch.returncode == 0, (batch.stdout + batch.stderr)[-4000:]
+    _no_traceback(batch)
+    progress = [l for l in batch.stdout.splitlines() if l.startswith("photo_pose: near ends: ")]
+    assert progress and all(" frames/s, ETA " in l for l in progress), batch.stdout[-4000:]
+    assert done and done[-1].startswith("photo_pose: done: 48 frames"), batch.stdout[-4000:]
+    for path in (blend, bvh, fbx):
+        outside = runner.outside / "batch-out" / path.name
+        assert outside.is_file() and outside.stat().st_size > 0, (path, batch.stdout[-3000:])
+        assert f"photo_pose: wrote {path}" in batch.stdout, batch.stdout[-3000:]
+    bvh_text = (runner.outside / "batch-out" / bvh.name).read_text()
+    assert "\nFrames: 48\n" in bvh_text, bvh_text[bvh_text.find("MOTION"):][:200]
+
+    check = runner.run([runner.blender(), "-b", str(blend), "--python-exit-code", "1", "--python",
+                        str(runner.inside / "check_batch_blend.py"), "--", "user_default"], user=user)
+    assert check.returncode == 0, (check.stdout + check.stderr)[-4000:]
+    saved = _result(check)                                   # no traceback either
+    assert saved["file"] == str(blend), saved
+    assert saved["enabled"] and saved["loaded"], saved       # the same user folders: still enabled
+    assert saved["rig_type"] == "ARMATURE" and saved["rig_in_scene"], saved
+    assert saved["armatures"] == ["PhotoPoseRig"], saved
+    assert saved["slotted"] == (tuple(int(v) for v in saved["blender"].split(".")[:2]) >= (4, 4)), saved
+    assert saved["curves"] == 11 * 4 + 15, saved  # a quaternion per bone; location for the 5 unconnected bones
+    assert saved["keys_per_curve"] == [48], saved
+    assert saved["key_frames"] == [1.0, 48.0] and saved["integer_frames"], saved
+    assert saved["distinct_key_frames"] == 48, saved
+    assert saved["fps"] == 24 and saved["fps_base"] == 1.0, saved
+    assert saved["scene_range"] == [1, 48], saved
+
+    missing = runner.inside / "nonexistent"
+    bad_out = work / "x.blend"
+    bad = runner.run(command + ["--keypoints", str(missing), "--out", str(bad_out)], user=user)
+    assert bad.returncode == 2, (bad.stdout + bad.stderr)[-4000:]
+    _no_traceback(bad)
+    last = bad.stderr.strip().splitlines()[-1] if bad.stderr.strip() else ""
+    assert last.startswith("photo_pose: error:") and str(missing) in last, bad.stderr[-2000:]
+    assert [l for l in bad.stderr.splitlines() if l.startswith("photo_pose: error:")] == [last], bad.stderr
+    assert not (runner.outside / "batch-out" / bad_out.name).exists()
 
 
 def _xvfb(runner) -> list[str]:
