@@ -373,7 +373,7 @@ def steps(model: Model, pixels: np.ndarray, frames: np.ndarray | None = None, s:
         yield "near ends", done, total
     joints = solver.solve(model, completed, scale, near)
     flags = _flags(model, frames, completed, scale, near, inferred, fixed, confidence, confidence_drop)
-    yield "done", len(frames), len(frames)
+    yield "solved", len(frames), len(frames)
     return Series(model, frames, joints, pixels, scale, low, limiting, near, inferred, scores,
                   tuple(flags), tuple(sorted(skipped, key=lambda x: x.frame)), sweeps)
 

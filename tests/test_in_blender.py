@@ -37,11 +37,11 @@ def extension_zip(tmp_path_factory) -> Path:
 
 
 def test_both_blender_builds_are_configured():
-    # the suite must exercise the oldest (4.2 LTS) and the newest (5.0) bpy; tools/test.sh sets this
+    # the suite must exercise the oldest (4.2 LTS), 4.5 LTS (slotted actions) and the newest (5.0) bpy
     if not PYTHONS:
         pytest.skip("PHOTOPOSE_BPY_PYTHONS not set: run the suite with tools/test.sh")
     versions = sorted(Path(p).parent.parent.name for p in PYTHONS)
-    assert versions == [".venv-bpy-4.2.0", ".venv-bpy-5.0.1"]
+    assert versions == [".venv-bpy-4.2.0", ".venv-bpy-4.5.15", ".venv-bpy-5.0.1"]
 
 
 @pytest.mark.parametrize("python", PYTHONS or [None], ids=lambda p: Path(p).parent.parent.name if p else "none")

@@ -62,20 +62,23 @@ def timed(fn):
     return time.perf_counter() - start, out
 
 
-tracemalloc.start()
 t_solve, result = timed(lambda: core_series.reconstruct_series(model, pixels, numbers))
 t_targets, world = timed(lambda: series_io.targets(model, result, series_io.Stage(1.75)))
 frames = 1 + numbers
 t_bake, keys = timed(lambda: series_io.bake(rig, model, frames, world))
+total = t_solve + t_targets + t_bake
+# memory on a second pass (tracemalloc slows numpy down, so it stays out of the timings)
+tracemalloc.start()
+again = core_series.reconstruct_series(model, pixels, numbers)
+series_io.bake(rig, model, frames, series_io.targets(model, again, series_io.Stage(1.75)))
 _, peak = tracemalloc.get_traced_memory()
 tracemalloc.stop()
-total = t_solve + t_targets + t_bake
 print(f"Blender {bpy.app.version_string}: {args.frames} frames -> keyed {len(model.tree)}-bone rig ({keys} keys)")
 print(f"  series solve (near ends jointly over frames, {result.sweeps} sweeps): {t_solve:.3f} s")
 print(f"  world targets:                                     {t_targets:.3f} s")
 print(f"  bone solve + bulk F-Curve write:                   {t_bake:.3f} s")
 print(f"  end to end:                                        {total:.3f} s")
-print(f"  peak Python/numpy memory (tracemalloc): {peak / 2**20:.0f} MiB; "
+print(f"  peak Python/numpy memory (tracemalloc, second pass): {peak / 2**20:.0f} MiB; "
       f"process max RSS {resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024:.0f} MiB")
 
 # keyframe_insert per frame vs the bulk write, on the same first frames

@@ -1,7 +1,8 @@
 #!/usr/bin/env bash
 # Create the pinned development venvs (idempotent). Sourced by demo.sh and test.sh.
 #   .venv               numpy, pytest, hypothesis, matplotlib (requirements-dev.txt)
-#   .venv-bpy-4.2.0     Blender 4.2.0 LTS as a Python module (the oldest supported)
+#   .venv-bpy-4.2.0     Blender 4.2.0 LTS as a Python module (the oldest supported; classic actions)
+#   .venv-bpy-4.5.15    Blender 4.5 LTS (slotted actions with the legacy action.fcurves proxy)
 #   .venv-bpy-5.0.1     Blender 5.0.1 as a Python module (the newest; also Blender's extension tool)
 # PHOTOPOSE_BPY_VERSIONS="5.0.1" limits the bpy venvs (the demo needs only the newest).
 set -euo pipefail
@@ -32,10 +33,10 @@ need_python
 DEV_STAMP="$(cat "$ROOT/requirements-dev.txt" | sha256sum | cut -c1-16)"
 make_venv "$ROOT/.venv" "$DEV_STAMP" -r "$ROOT/requirements-dev.txt"
 if [ "${PHOTOPOSE_WITH_BPY:-1}" = "1" ]; then
-  # Blender as a Python module: the oldest supported (4.2 LTS) and the newest wheel for Python 3.11.
+  # Blender as a Python module: the oldest supported (4.2 LTS), 4.5 LTS and the newest wheel for Python 3.11.
   # numpy 1.26.4 is what real Blender 4.2-5.0 ship (bpy 4.2.0 would otherwise pull numpy 2).
   PYTHONS=""
-  for version in ${PHOTOPOSE_BPY_VERSIONS:-4.2.0 5.0.1}; do
+  for version in ${PHOTOPOSE_BPY_VERSIONS:-4.2.0 4.5.15 5.0.1}; do
     make_venv "$ROOT/.venv-bpy-$version" "bpy==$version numpy==1.26.4" "bpy==$version" "numpy==1.26.4"
     PYTHONS="${PYTHONS:+$PYTHONS:}$ROOT/.venv-bpy-$version/bin/python"
   done
