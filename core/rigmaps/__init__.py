@@ -1,0 +1,1 @@
+"""Bone-name patterns of rig families, as data (read by :mod:`core.bonemap`)."""
