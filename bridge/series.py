@@ -286,3 +286,21 @@ def export(context: bpy.types.Context, rig: bpy.types.Object, path: str, kind: s
             raise InputError(f"unknown export format {kind!r}: BVH or FBX")
     if "FINISHED" not in result or not os.path.isfile(path):
         raise InputError(f"{path}: Blender's {kind} exporter did not write the file")
+
+
+# ------------------------------------------------------------------ Movie Clip tracks
+def tracks_of(clip: bpy.types.MovieClip) -> tuple[dict[str, dict[int, tuple[float, float]]], tuple[int, int]]:
+    """The clip's tracks as ``{track name: {frame: (u, v) pixels}}`` (top-left origin, v down)
+    and the clip's size.  Disabled (muted) markers are left out."""
+    width, height = (int(v) for v in clip.size)
+    if width == 0 or height == 0:
+        raise InputError(f"movie clip '{clip.name}': its footage cannot be read (missing from disk?)")
+    out: dict[str, dict[int, tuple[float, float]]] = {}
+    for track in clip.tracking.tracks:
+        points = {int(m.frame): (float(m.co[0]) * width, (1.0 - float(m.co[1])) * height)
+                  for m in track.markers if not m.mute}
+        if points:
+            out[track.name] = points
+    if not out:
+        raise InputError(f"movie clip '{clip.name}' has no tracked markers")
+    return out, (width, height)

@@ -163,6 +163,10 @@ class PHOTOPOSE_OT_import_keypoints(NeedsFigure, bpy.types.Operator, ImportHelpe
         if loaded.image_size is not None and tuple(loaded.image_size) != (width, height):
             raise InputError(f"the keypoints are for {loaded.image_size[0]} x {loaded.image_size[1]} px images, "
                              f"the photo is {width} x {height} px")
+        photos = len(fig.photos)
+        if photos and photos != len(loaded):
+            raise InputError(f"the figure's photo series has {photos} photos but the keypoints have {len(loaded)} "
+                             f"frames ({loaded.sources[0]} ... {loaded.sources[-1]}); import matching files")
         for f, number in enumerate(loaded.frames):
             state.check_on_photo(photo, model, loaded.points[f], f"frame {int(number)} ({loaded.sources[f]}): point")
         # Only now change the scene.

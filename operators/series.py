@@ -135,6 +135,61 @@ class PHOTOPOSE_OT_bake_series(bpy.types.Operator):
         return {"RUNNING_MODAL"}
 
 
+class PHOTOPOSE_OT_import_tracks(bpy.types.Operator):
+    """Use the tracks of a Movie Clip, named after the model's joints, as the figure's keypoint series"""
+
+    bl_idname = "photo_pose.import_tracks"
+    bl_label = "Import Tracks"
+    bl_options = {"REGISTER", "UNDO"}
+
+    clip: StringProperty(name="Movie Clip", description="The tracked clip (tracks named after joints)")
+
+    @classmethod
+    def poll(cls, context):
+        if not figure_ready(cls, context):
+            return False
+        if not len(bpy.data.movieclips):
+            cls.poll_message_set("Open and track a movie clip first")
+            return False
+        return True
+
+    def invoke(self, context, event):
+        if not self.clip and len(bpy.data.movieclips):
+            self.clip = bpy.data.movieclips[0].name
+        return context.window_manager.invoke_props_dialog(self)
+
+    def draw(self, context):
+        self.layout.prop_search(self, "clip", bpy.data, "movieclips")
+
+    @reports_errors
+    def execute(self, context):
+        from ..core import keypoints
+
+        fig = state.active(context.scene)
+        photo = state.photo_of(fig)
+        clip = bpy.data.movieclips.get(self.clip)
+        if clip is None:
+            raise InputError(f"no movie clip named '{self.clip}'")
+        model = state.model_of(fig)
+        tracks, size = series_io.tracks_of(clip)
+        loaded = keypoints.from_tracks(model, tracks, image_size=size)
+        width, height = (int(v) for v in photo.data.size)
+        if size != (width, height):
+            raise InputError(f"movie clip '{clip.name}' is {size[0]} x {size[1]} px, the photo is {width} x {height} px")
+        for f, number in enumerate(loaded.frames):
+            state.check_on_photo(photo, model, loaded.points[f], f"clip frame {int(number)}: track")
+        start = int(loaded.frames[0])
+        series_io.store(fig, loaded, start, 1)   # clip frames are scene frames
+        fig.flags.clear()
+        state.sync_segments(fig)
+        series_io.place_markers(context, fig, model)
+        state.set_scale(fig)
+        for warning in loaded.warnings[:3]:
+            self.report({"WARNING"}, warning)
+        self.report({"INFO"}, f"{len(loaded)} frames from {len(tracks)} tracks of '{clip.name}'")
+        return {"FINISHED"}
+
+
 class PHOTOPOSE_OT_jump_to_flag(bpy.types.Operator):
     """Go to the frame of the selected flag"""
 
@@ -217,5 +272,5 @@ class PHOTOPOSE_OT_export_animation(bpy.types.Operator, ExportHelper):
         return {"FINISHED"}
 
 
-classes = (PHOTOPOSE_OT_bake_series, PHOTOPOSE_OT_jump_to_flag, PHOTOPOSE_OT_clear_overrides,
+classes = (PHOTOPOSE_OT_bake_series, PHOTOPOSE_OT_import_tracks, PHOTOPOSE_OT_jump_to_flag, PHOTOPOSE_OT_clear_overrides,
            PHOTOPOSE_OT_export_animation)

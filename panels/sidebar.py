@@ -90,6 +90,7 @@ class PHOTOPOSE_PT_main(bpy.types.Panel):
         row = box.row(align=True)
         row.operator("photo_pose.place_joints", icon="RESTRICT_SELECT_OFF")
         row.operator("photo_pose.import_keypoints", icon="IMPORT")
+        row.operator("photo_pose.import_tracks", text="", icon="TRACKER")
 
         box = layout.box()
         box.label(text="4. Near ends and lengths", icon="VIEW_PERSPECTIVE")

@@ -62,7 +62,7 @@ def test_installed_extension_runs_its_core_and_unregisters_cleanly(python, exten
         (False, True, False)
     assert report["numpy"].startswith("1.26")        # what Blender 4.2-5.0 ship
     assert report["typed_error"] == "ScaleError"
-    assert len(report["empty_scene"]) == 18               # every operator the extension has
+    assert len(report["empty_scene"]) == 19               # every operator the extension has
     for name, outcome in report["empty_scene"].items():   # nothing to act on: unavailable or an error
         assert outcome in (["poll"], ["ERROR"], ["CANCELLED"]), (name, outcome)
 
@@ -220,6 +220,11 @@ def check_series(r: dict) -> None:
     assert ui["exported"] == [True, True]
     assert ui["bad_import"][0] == ["ERROR"] and "line 1, column 58" in ui["bad_import"][1]
     assert ui["bad_import_unchanged"]
+    assert ui["count_mismatch"][0] == ["ERROR"] and "48 photos" in ui["count_mismatch"][1]
+    assert "3 frames" in ui["count_mismatch"][1] and ui["count_mismatch_unchanged"]
+    assert ui["tracks"][0] == ["FINISHED"]    # the "tail_tip" track (no such joint) is only a warning
+    assert ui["tracks_frames"] == [1, 2, 3, 4, 5] and ui["tracks_pixel_error"] < 1e-3
+    assert ui["no_clip"][0] == ["ERROR"] and "'Nope'" in ui["no_clip"][1]
     assert ui["reload"]["frames"] == 48 and ui["reload"]["marker_error_px"] < 1e-3
     assert ui["reload"]["overrides"] == 1 and ui["reload"]["keys"] == [48]
 

@@ -235,6 +235,33 @@ before = scene_state()
 ui["bad_import"] = run(bpy.ops.photo_pose.import_keypoints, directory=bad, format="openpose")
 ui["bad_import_unchanged"] = scene_state() == before and len(series_io.stored(fig, model)[0]) == len(numbers)
 ui["jump"] = run(bpy.ops.photo_pose.jump_to_flag)
+# three keypoint files for a 48-photo series: refused, naming both counts
+few = os.path.join(out_dir, "few")
+os.makedirs(few, exist_ok=True)
+for f in files[:3]:
+    with open(f) as src, open(os.path.join(few, os.path.basename(f)), "w") as dst:
+        dst.write(src.read())
+before = scene_state()
+ui["count_mismatch"] = run(bpy.ops.photo_pose.import_keypoints, directory=few, format="openpose")
+ui["count_mismatch_unchanged"] = scene_state() == before and len(series_io.stored(fig, model)[0]) == len(numbers)
+# Movie Clip tracks named after joints become the series (a second figure on a single photo)
+clip = bpy.data.movieclips.load(first_png)
+for j, joint in enumerate(model.observed):
+    track = clip.tracking.tracks.new(name=joint, frame=1)
+    for f in range(5):
+        u, v = pixels[f, j]
+        if u == u:
+            track.markers.insert_frame(f + 1, co=(u / clip.size[0], 1 - v / clip.size[1]))
+track = clip.tracking.tracks.new(name="tail_tip", frame=1)   # not a joint: a warning, not an error
+run(bpy.ops.photo_pose.add_photo, filepath=first_png)
+fig2 = scene.photo_pose.figures[scene.photo_pose.figure_index]
+ui["tracks"] = run(bpy.ops.photo_pose.import_tracks, clip=clip.name)
+n2, p2, _ = series_io.stored(fig2, model)
+ui["tracks_frames"] = n2.tolist()
+ui["tracks_pixel_error"] = float(np.nanmax(np.abs(p2 - pixels[:5])))
+ui["no_clip"] = run(bpy.ops.photo_pose.import_tracks, clip="Nope")
+scene.photo_pose.figure_index = 0
+fig = scene.photo_pose.figures[0]
 # save and reload: the series, its choices and the scrubbing survive
 path = os.path.join(out_dir, "ui.blend")
 bpy.ops.wm.save_as_mainfile(filepath=path)
