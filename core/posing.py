@@ -8,19 +8,33 @@ the bone's axis (the pelvic line for the spine, the spine for a girdle...).
 The solve composes parents first and returns, per frame and bone, the pose
 basis (``pose_bone.matrix_basis``) as a unit quaternion ``(w, x, y, z)`` and a
 location.  Pure numpy; Blender's conventions only.
+
+Bones come in three modes (:data:`POINT`, :data:`PASSIVE`, :data:`FRAME`): a
+bone of the generated rig or a mapped bone of any armature *points* along its
+segment; a bone between mapped ones (a clavicle, Rigify's mechanism bones) is
+*passive*: it keeps its rest rotation and offset relative to its parent; a root
+bone that belongs to no segment (``Hips``) turns with a *frame* of two
+directions (spine and pelvic line).  :func:`mapped_chain` builds such a chain
+for an armature and a :class:`core.bonemap.BoneMap`.
 """
 
 from __future__ import annotations
 
 from dataclasses import dataclass
 from functools import lru_cache
+from typing import TYPE_CHECKING, Mapping, Sequence
 
 import numpy as np
 
 from .errors import InputError
 from .model import Model
 
+if TYPE_CHECKING:
+    from .bonemap import BoneMap
+
 _EPS = 1e-12
+#: Bone modes: point along a segment; keep the rest pose relative to the parent; follow a frame.
+POINT, PASSIVE, FRAME = 0, 1, 2
 
 
 @dataclass(frozen=True, eq=False)
@@ -36,9 +50,22 @@ class Chain:
     ref_b: np.ndarray
     rest_ref: np.ndarray      # (B, 3) the reference direction in the rest pose (armature space)
     connected: np.ndarray     # bool: the bone's head is locked to its parent's tail
+    mode: np.ndarray | None = None      # POINT (default), PASSIVE or FRAME per bone
+    offset: np.ndarray | None = None    # (B, 3) rest head minus the rest position of its anchor joint
+    anchor: np.ndarray | None = None    # joint the (unconnected) head follows; default: ``head``
+    rest_dir: np.ndarray | None = None  # (B, 3) FRAME bones: rest direction of ``tail - head``
 
     def __post_init__(self) -> None:
         count = len(self.names)
+        defaults = {"mode": np.full(count, POINT, dtype=np.intp), "offset": np.zeros((count, 3)),
+                    "anchor": np.asarray(self.head, dtype=np.intp).copy(), "rest_dir": np.zeros((count, 3))}
+        for name, value in defaults.items():
+            if getattr(self, name) is None:
+                object.__setattr__(self, name, value)
+        if np.shape(self.mode) != (count,) or np.shape(self.anchor) != (count,):
+            raise InputError(f"chain: 'mode' and 'anchor' must have one entry per bone ({count})")
+        if np.shape(self.offset) != (count, 3) or np.shape(self.rest_dir) != (count, 3):
+            raise InputError(f"chain: offsets and rest directions must be ({count}, 3)")
         for name in ("parent", "head", "tail", "ref_a", "ref_b", "connected"):
             if np.shape(getattr(self, name)) != (count,):
                 raise InputError(f"chain: '{name}' must have one entry per bone ({count})")
@@ -120,10 +147,13 @@ def solve(chain: Chain, targets: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """Pose bases for joint ``targets`` ``(F, J, 3)`` in armature space.
 
     Returns ``(quaternions (F, B, 4) w-first, locations (F, B, 3))``.  Every
-    bone's y axis points exactly from its head target to its tail target; the
+    POINT bone's y axis points exactly from its head target to its tail target; the
     twist follows the reference direction where it is not parallel to the bone,
-    else the parent's frame is carried by the minimal swing.  Connected bones
-    get zero location; others are moved so their heads reach their targets.
+    else the parent's frame is carried by the minimal swing.  A FRAME bone turns
+    its rest direction ``rest_dir`` onto ``tail - head`` the same way.  PASSIVE
+    bones get the identity basis.  Connected bones get zero location (their heads
+    stay on the parent's tail); others are moved so their heads reach their anchor
+    joint plus their rest offset, turned with the parent.
     """
     targets = np.asarray(targets, dtype=float)
     if targets.ndim != 3 or targets.shape[-1] != 3:
@@ -137,22 +167,35 @@ def solve(chain: Chain, targets: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     quats = np.empty((frames, count, 4))
     locs = np.zeros((frames, count, 3))
     for b in range(count):
-        head = targets[:, chain.head[b]]
-        direction = targets[:, chain.tail[b]] - head
+        mode, p = chain.mode[b], chain.parent[b]
+        carried = np.broadcast_to(rest_rot[b], (frames, 3, 3)) if p < 0 else \
+            posed_rot[:, p] @ (rest_rot[p].T @ rest_rot[b])
+        carried_pos = np.broadcast_to(chain.rest[b, :3, 3], (frames, 3)) if p < 0 else \
+            posed_pos[:, p] + posed_rot[:, p] @ (rest_rot[p].T @ (chain.rest[b, :3, 3] - chain.rest[p, :3, 3]))
+        if mode == PASSIVE:
+            posed_rot[:, b], posed_pos[:, b] = carried, carried_pos
+            quats[:, b] = (1.0, 0.0, 0.0, 0.0)
+            continue
+        direction = targets[:, chain.tail[b]] - targets[:, chain.head[b]]
         if (np.linalg.norm(direction, axis=-1) < _EPS).any():
             f = int(np.flatnonzero(np.linalg.norm(direction, axis=-1) < _EPS)[0])
             raise InputError(f"frame {f}: bone '{chain.names[b]}' has its head and tail targets on one point")
-        p = chain.parent[b]
-        carried = np.broadcast_to(rest_rot[b], (frames, 3, 3)) if p < 0 else \
-            posed_rot[:, p] @ (rest_rot[p].T @ rest_rot[b])
-        rotation = _swing(_unit(carried[..., :, 1]), _unit(direction)) @ carried
+        rest_axis = chain.rest_dir[b] if mode == FRAME else rest_rot[b][:, 1]
+        rotation = _swing(_unit(carried @ (rest_rot[b].T @ _unit(rest_axis))), _unit(direction)) @ carried
         if chain.ref_a[b] >= 0:
-            rest_frame, rest_ok = _frames(rest_rot[b][:, 1], chain.rest_ref[b])
+            rest_frame, rest_ok = _frames(rest_axis, chain.rest_ref[b])
             if rest_ok:
                 ref = targets[:, chain.ref_b[b]] - targets[:, chain.ref_a[b]]
                 target_frame, ok = _frames(direction, ref)
                 twisted = target_frame @ rest_frame.T @ rest_rot[b]
                 rotation = np.where(ok[:, None, None], twisted, rotation)
+        if chain.connected[b] and p >= 0:
+            head = carried_pos
+        else:
+            # the rest offset of the head from its joint lives in the parent's body (a root: its own)
+            body = p if p >= 0 and mode != FRAME else b
+            delta = (posed_rot[:, p] if body == p else rotation) @ rest_rot[body].T
+            head = targets[:, chain.anchor[b]] + delta @ chain.offset[b]
         posed_rot[:, b], posed_pos[:, b] = rotation, head
         if p < 0:
             basis_rot = rest_rot[b].T @ rotation
@@ -254,3 +297,80 @@ def model_chain(model: Model, rest: np.ndarray, rest_joints: np.ndarray,
                  np.array([where[tree.parent[k]] if tree.parent[k] >= 0 else -1 for k in order], dtype=np.intp),
                  np.asarray(rest, float)[order], seg_a[order].copy(), seg_b[order].copy(),
                  ref_a, ref_b, rest_ref, conn)
+
+
+def _secondary_segment(model: Model, segment: str) -> int:
+    """The tree segment whose direction twists ``segment``'s bone (:func:`bone_tree`'s choice)."""
+    return bone_tree(model).secondary[model.tree_index(segment)]
+
+
+def mapped_chain(model: Model, bone_map: "BoneMap", names: Sequence[str], parents: Sequence[str | None],
+                 rest: np.ndarray, connected: Sequence[bool], rest_joints: Mapping[str, np.ndarray]) -> Chain:
+    """The :class:`Chain` of any armature driven through ``bone_map``.
+
+    ``names``, ``parents`` (parent names, None for roots), ``rest`` ``(N, 4, 4)``
+    (``bone.matrix_local``, roll included) and ``connected`` describe the armature;
+    ``rest_joints`` are the model's joints at rest in armature space (from
+    :func:`core.bonemap.rest_joints`).  The chain holds the mapped bones, the root
+    drive's bone and every ancestor of theirs (passive), parents first.  Each
+    mapped bone is twisted by the same reference segment as in the generated rig
+    (its first child segment, else its parent: the shoulder line for the spine,
+    the bend plane for a limb).
+    """
+    index = {name: i for i, name in enumerate(names)}
+    bone_map.check_bones(names, "the armature")
+    parent_of = {name: parent for name, parent in zip(names, parents)}
+    wanted: set[str] = set()
+    for bone in bone_map.all_bones():
+        while bone is not None and bone not in wanted:
+            wanted.add(bone)
+            bone = parent_of.get(bone)
+    depth: dict[str, int] = {}
+    for bone in wanted:
+        d, p = 0, parent_of.get(bone)
+        while p is not None:
+            d, p = d + 1, parent_of.get(p)
+        depth[bone] = d
+    order = sorted(wanted, key=lambda b: (depth[b], index[b]))
+    where = {b: i for i, b in enumerate(order)}
+    segment_of = {bone: seg for seg, bone in bone_map.bones.items()}
+    count = len(order)
+    mode = np.full(count, PASSIVE, dtype=np.intp)
+    head, tail, ref_a, ref_b, anchor = (np.full(count, -1, dtype=np.intp) for _ in range(5))
+    rest_ref, rest_dir, offset = np.zeros((count, 3)), np.zeros((count, 3)), np.zeros((count, 3))
+    rest = np.asarray(rest, float)
+    chain_rest = np.array([rest[index[b]] for b in order]).reshape(count, 4, 4)
+
+    def joint(name: str, why: str) -> np.ndarray:
+        if name not in rest_joints:
+            raise InputError(f"{why} needs joint '{name}', which no mapped bone locates: map the bones "
+                             f"of the segments that end there")
+        return np.asarray(rest_joints[name], float)
+
+    for i, bone in enumerate(order):
+        if bone in segment_of:
+            seg = model.segment(segment_of[bone])
+            mode[i], head[i], tail[i] = POINT, model.joint_index(seg.a), model.joint_index(seg.b)
+            anchor[i] = head[i]
+            if seg.a in rest_joints:
+                offset[i] = chain_rest[i, :3, 3] - np.asarray(rest_joints[seg.a], float)
+            other = _secondary_segment(model, seg.name)
+            if other >= 0:
+                o = model.tree[other]
+                if o.a in rest_joints and o.b in rest_joints:
+                    ref_a[i], ref_b[i] = model.joint_index(o.a), model.joint_index(o.b)
+                    rest_ref[i] = np.asarray(rest_joints[o.b], float) - np.asarray(rest_joints[o.a], float)
+        elif bone_map.root is not None and bone == bone_map.root.bone:
+            drive = bone_map.root
+            why = f"root bone '{bone}'"
+            mode[i] = FRAME
+            head[i], tail[i] = model.joint_index(drive.primary[0]), model.joint_index(drive.primary[1])
+            ref_a[i], ref_b[i] = model.joint_index(drive.secondary[0]), model.joint_index(drive.secondary[1])
+            anchor[i] = model.joint_index(drive.joint)
+            rest_dir[i] = joint(drive.primary[1], why) - joint(drive.primary[0], why)
+            rest_ref[i] = joint(drive.secondary[1], why) - joint(drive.secondary[0], why)
+            offset[i] = chain_rest[i, :3, 3] - joint(drive.joint, why)
+    conn = np.array([bool(connected[index[b]]) and parent_of.get(b) is not None for b in order], dtype=bool)
+    parent = np.array([where[parent_of[b]] if parent_of.get(b) is not None else -1 for b in order], dtype=np.intp)
+    return Chain(tuple(order), parent, chain_rest, head, tail, ref_a, ref_b, rest_ref, conn,
+                 mode=mode, offset=offset, anchor=anchor, rest_dir=rest_dir)

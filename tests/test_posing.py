@@ -104,3 +104,134 @@ def test_degenerate_targets_are_refused_naming_the_bone():
         posing.solve(chain, targets)
     with pytest.raises(InputError, match="NaN"):
         posing.solve(chain, np.full_like(targets, np.nan))
+
+
+# ------------------------------------------------------------------ mapped armatures
+from core import bonemap  # noqa: E402
+
+_ARM_MAP = bonemap.BoneMap("taylor_human", {
+    "left_upper_arm": "arm.L", "left_forearm": "forearm.L", "right_upper_arm": "arm.R", "right_forearm": "forearm.R",
+    "left_thigh": "thigh.L", "left_foreleg": "shin.L", "right_thigh": "thigh.R", "right_foreleg": "shin.R",
+    "spine": "back"}, bonemap.default_root(HUMAN, "hips"), "test")
+
+
+def _bone(head, tail, rng):
+    m = np.eye(4)
+    m[:3, :3], _ = posing._frames(np.asarray(tail) - head, rng.normal(size=3))  # random roll
+    m[:3, 3] = head
+    return m
+
+
+def _armature(rest_joints, rng):
+    """A character-like armature around rest joints: a root 'hips' bone off the joints in a random
+    direction, passive bones between mapped ones (chest, clavicles, pelvis halves), random rolls."""
+    j = {name: rest_joints[HUMAN.joint_index(name)] for name in HUMAN.joints}
+    hip, top = j["hip_center"], j["shoulder_center"]
+    spec = [  # name, parent, head, tail, connected
+        ("hips", None, hip + 0.1 * rng.normal(size=3), hip + rng.normal(size=3), False),
+        ("back", "hips", hip, top, False),
+        ("chest", "back", top, top + rng.normal(size=3), True),
+        ("clavicle.L", "chest", top, j["left_shoulder"], False),
+        ("clavicle.R", "chest", top, j["right_shoulder"], False),
+        ("arm.L", "clavicle.L", j["left_shoulder"], j["left_elbow"], False),
+        ("forearm.L", "arm.L", j["left_elbow"], j["left_hand"], True),
+        ("arm.R", "clavicle.R", j["right_shoulder"], j["right_elbow"], False),
+        ("forearm.R", "arm.R", j["right_elbow"], j["right_hand"], True),
+        ("pelvis.L", "hips", hip, j["left_hip"], False),
+        ("thigh.L", "pelvis.L", j["left_hip"], j["left_knee"], False),
+        ("shin.L", "thigh.L", j["left_knee"], j["left_foot"], True),
+        ("thigh.R", "hips", j["right_hip"], j["right_knee"], False),
+        ("shin.R", "thigh.R", j["right_knee"], j["right_foot"], True),
+        ("hand.L", "forearm.L", j["left_hand"], j["left_hand"] + rng.normal(size=3), True),
+    ]
+    names = [s[0] for s in spec]
+    order = rng.permutation(len(spec))  # Blender's bone order need not be parents first
+    names = [spec[i][0] for i in order]
+    parents = [spec[i][1] for i in order]
+    rest = np.array([_bone(spec[i][2], spec[i][3], rng) for i in order])
+    connected = [spec[i][4] for i in order]
+    heads = {n: r[:3, 3] for n, r in zip(names, rest)}
+    tails = {spec[i][0]: np.asarray(spec[i][3]) for i in order}
+    return names, parents, rest, connected, bonemap.rest_joints(HUMAN, _ARM_MAP, heads, tails)
+
+
+def _mapped(seed, other_lengths):
+    rng = np.random.default_rng(seed)
+    rest_joints = random_pose(HUMAN, rng)
+    names, parents, rest, connected, joints = _armature(rest_joints, rng)
+    chain = posing.mapped_chain(HUMAN, _ARM_MAP, names, parents, rest, connected, joints)
+    model = HUMAN
+    if other_lengths:
+        model = HUMAN.with_lengths({s.name: s.length * rng.uniform(0.6, 1.5) for s in HUMAN.tree})
+    targets = np.stack([random_pose(model, rng) + rng.normal(size=3) for _ in range(3)])
+    return chain, targets, rest_joints
+
+
+@SOME
+@given(seed=st.integers(0, 2**32 - 1), other=st.booleans())
+def test_mapped_bones_point_along_their_segments_whatever_the_proportions(seed, other):
+    chain, targets, _ = _mapped(seed, other)
+    quats, locs = posing.solve(chain, targets)
+    mats = posing.pose_matrices(chain, quats, locs)
+    point = np.flatnonzero(chain.mode == posing.POINT)
+    assert len(point) == 9
+    want = targets[:, chain.tail[point]] - targets[:, chain.head[point]]
+    want /= np.linalg.norm(want, axis=-1, keepdims=True)
+    np.testing.assert_allclose(mats[:, point][..., :3, 1], want, atol=1e-9)
+    # the root bone turns its rest spine/pelvis frame onto the reconstructed one
+    r = chain.names.index("hips")
+    rest_frame, _ = posing._frames(chain.rest_dir[r], chain.rest_ref[r])
+    frame, _ = posing._frames(targets[:, chain.tail[r]] - targets[:, chain.head[r]],
+                              targets[:, chain.ref_b[r]] - targets[:, chain.ref_a[r]])
+    np.testing.assert_allclose(mats[:, r, :3, :3], frame @ rest_frame.T @ chain.rest[r, :3, :3], atol=1e-9)
+
+
+@SOME
+@given(seed=st.integers(0, 2**32 - 1), other=st.booleans())
+def test_passive_bones_keep_their_rest_pose_relative_to_their_parent(seed, other):
+    chain, targets, _ = _mapped(seed, other)
+    quats, locs = posing.solve(chain, targets)
+    mats = posing.pose_matrices(chain, quats, locs)
+    passive = np.flatnonzero(chain.mode == posing.PASSIVE)
+    assert {chain.names[b] for b in passive} == {"chest", "clavicle.L", "clavicle.R", "pelvis.L"}
+    for b in passive:
+        p = chain.parent[b]
+        want = np.linalg.inv(chain.rest[p]) @ chain.rest[b]
+        np.testing.assert_allclose(np.linalg.inv(mats[:, p]) @ mats[:, b], np.broadcast_to(want, mats[:, b].shape),
+                                   atol=1e-9)
+        np.testing.assert_allclose(quats[:, b], np.broadcast_to([1.0, 0, 0, 0], quats[:, b].shape), atol=0)
+    # connected bones never get a location (Blender would ignore it)
+    assert not locs[:, chain.connected].any()
+
+
+@SOME
+@given(seed=st.integers(0, 2**32 - 1))
+def test_heads_and_tails_reach_the_targets_when_the_rig_has_the_model_proportions(seed):
+    chain, targets, _ = _mapped(seed, other_lengths=False)
+    quats, locs = posing.solve(chain, targets)
+    mats = posing.pose_matrices(chain, quats, locs)
+    for b in np.flatnonzero(chain.mode == posing.POINT):
+        length = np.linalg.norm(targets[0, chain.tail[b]] - targets[0, chain.head[b]])
+        np.testing.assert_allclose(mats[:, b, :3, 3], targets[:, chain.head[b]], atol=1e-9)
+        np.testing.assert_allclose(mats[:, b, :3, 3] + length * mats[:, b, :3, 1], targets[:, chain.tail[b]],
+                                   atol=1e-9)
+
+
+@FEW
+@given(seed=st.integers(0, 2**32 - 1))
+def test_the_rest_pose_of_a_mapped_armature_solves_to_identity(seed):
+    chain, _, rest_joints = _mapped(seed, other_lengths=False)
+    quats, locs = posing.solve(chain, rest_joints[None])
+    np.testing.assert_allclose(np.abs(quats[..., 0]), 1.0, atol=1e-9)
+    np.testing.assert_allclose(locs, 0.0, atol=1e-9)
+
+
+def test_a_mapped_chain_needs_the_joints_of_its_root_drive():
+    rng = np.random.default_rng(1)
+    names, parents, rest, connected, joints = _armature(random_pose(HUMAN, rng), rng)
+    del joints["right_hip"], joints["hip_center"]
+    with pytest.raises(InputError, match="root bone 'hips' needs joint"):
+        posing.mapped_chain(HUMAN, _ARM_MAP, names, parents, rest, connected, joints)
+    with pytest.raises(InputError, match="'nope'"):
+        posing.mapped_chain(HUMAN, bonemap.BoneMap("taylor_human", {"spine": "nope"}), names, parents, rest,
+                            connected, joints)
