@@ -196,6 +196,14 @@ def check_series(r: dict) -> None:
     assert r["worst_quaternion_dot"] >= 0.0         # sign-continuous
     assert r["inferred"] == ["left_elbow"]          # the sample's one undetected keypoint
     assert r["rms_cm"] < 12.0 and r["near_accuracy"] > 0.6
+    v = r["variants"]
+    assert all(x["code"] == 0 for x in v.values())
+    free, ground, fixed, smooth = (np.array(v[k]["root"]) for k in ("free", "ground", "fixed", "smooth"))
+    assert np.ptp(free, axis=0).max() > 0.01                  # the root follows the pelvis across the photo
+    assert np.ptp(fixed, axis=0).max() < 1e-4                 # --no-root-motion keeps it in place
+    np.testing.assert_allclose(v["ground"]["low"], 0.0, atol=1e-4)   # --ground: lowest joint on z = 0
+    assert np.ptp(v["free"]["low"]) > 1e-3                    # (without it the lowest joint moves)
+    assert 0 < np.abs(smooth - free).max() < 0.2              # smoothing changes the motion, a little
     assert r["rebake_code"] == 0 and r["rebake_keys_per_curve"] == [48] and r["rebake_rigs"] == ["PhotoPoseRig"]
     bad = r["bad"]
     assert all(code == 2 for code, _ in bad.values()), bad

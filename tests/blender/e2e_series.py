@@ -109,6 +109,30 @@ report["rms_cm"] = 100 * float(np.mean(rms))
 true_near = np.array([[per_frame[int(n)]["near"][seg.name] == seg.b for seg in model.tree] for n in result.frames])
 report["near_accuracy"] = float((true_near == result.near).mean())
 
+# ---------------------------------------------------------------- root motion, ground, smoothing
+def lowest_and_root(rig, frames_):
+    low, root = [], []
+    for frame in frames_:
+        bpy.context.scene.frame_set(int(frame))
+        points = [rig.matrix_world @ pb.head for pb in rig.pose.bones] + [rig.matrix_world @ pb.tail for pb in rig.pose.bones]
+        low.append(min(p.z for p in points))
+        spine = rig.pose.bones["spine"]
+        root.append(list(rig.matrix_world @ spine.head))
+    return np.array(low), np.array(root)
+
+
+variants = {}
+for name, extra in (("free", []), ("ground", ["--ground"]), ("fixed", ["--no-root-motion"]),
+                    ("smooth", ["--smooth", "2"])):
+    bpy.ops.wm.read_homefile(use_empty=True)
+    code = cli.main(["batch", "--keypoints", sample_dir, "--model", "taylor_human", "--out",
+                     os.path.join(out_dir, f"{name}.blend"), "--quiet"] + extra)
+    low, root = lowest_and_root(bpy.data.objects["PhotoPoseRig"], range(1, 49, 4))
+    variants[name] = {"code": code, "low": low.tolist(), "root": root.tolist()}
+report["variants"] = variants
+bpy.ops.wm.open_mainfile(filepath=blend)
+rig = bpy.data.objects["PhotoPoseRig"]
+
 # ---------------------------------------------------------------- bake again: replaced, not duplicated
 code2 = cli.main(["batch", "--keypoints", sample_dir, "--model", "taylor_human", "--rig", "PhotoPoseRig",
                   "--out", blend, "--quiet"])
