@@ -84,7 +84,7 @@ def show_frame(fig: Any, model: Model, frame: int) -> None:
         return
     flat = fig[PIXELS]
     row = np.array(flat[i * n * 2:(i + 1) * n * 2], dtype=float).reshape(n, 2)
-    _show_photo(fig, i)
+    _show_photo(fig, i, int(numbers[i]), frame)
     for joint, marker in photo_io.markers(photo).items():
         if joint not in model.observed:
             continue
@@ -96,7 +96,13 @@ def show_frame(fig: Any, model: Model, frame: int) -> None:
         marker.hide_viewport = missing
 
 
-def _show_photo(fig: Any, index: int) -> None:
+def _show_photo(fig: Any, index: int, number: int, frame: int) -> None:
+    image = fig.photo.data if fig.photo is not None else None
+    if image is not None and image.source == "MOVIE":
+        # the movie frame with index ``number`` (keypoint frames are numbered from 0, as detectors do)
+        user = fig.photo.image_user
+        user.frame_start, user.frame_offset = frame, number
+        return
     photos = fig.photos
     if not len(photos) or fig.photo is None:
         return

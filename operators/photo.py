@@ -24,14 +24,17 @@ INITIAL_SIZE_M = 2.0
 
 
 class PHOTOPOSE_OT_add_photo(bpy.types.Operator, ImportHelper):
-    """Show a reference photo in the viewport with an orthographic camera that it fills"""
+    """Show a reference photo in the viewport with an orthographic camera that it fills; several
+    images (one size) or a movie make a photo series that follows the timeline"""
 
     bl_idname = "photo_pose.add_photo"
     bl_label = "Add Photo"
     bl_options = {"REGISTER", "UNDO"}
 
-    filter_glob: StringProperty(default="*.png;*.jpg;*.jpeg;*.tif;*.tiff;*.bmp;*.exr;*.webp", options={"HIDDEN"})
+    filter_glob: StringProperty(default="*.png;*.jpg;*.jpeg;*.tif;*.tiff;*.bmp;*.exr;*.webp;*.mp4;*.mov;*.avi;*.mkv;*.webm",
+                                options={"HIDDEN"})
     filter_image: bpy.props.BoolProperty(default=True, options={"HIDDEN"})
+    filter_movie: bpy.props.BoolProperty(default=True, options={"HIDDEN"})
     files: CollectionProperty(type=bpy.types.OperatorFileListElement, options={"HIDDEN", "SKIP_SAVE"})
     directory: StringProperty(subtype="DIR_PATH", options={"HIDDEN", "SKIP_SAVE"})
 
@@ -76,9 +79,14 @@ class PHOTOPOSE_OT_add_photo(bpy.types.Operator, ImportHelper):
         if len(images) > 1:
             for each in images:
                 fig.photos.add().image = each
+        if image.source == "MOVIE":  # a movie: its frames follow the series (see bridge.series)
+            user = photo.image_user
+            user.frame_duration, user.frame_start, user.frame_offset = image.frame_duration, context.scene.frame_start, 0
+            user.use_auto_refresh = True
         context.scene.camera = camera
         state.sync_segments(fig)
-        series = f", the first of {len(images)} photos" if len(images) > 1 else ""
+        series = (f", the first of {len(images)} photos" if len(images) > 1 else
+                  f", a movie of {image.frame_duration} frames" if image.source == "MOVIE" else "")
         self.report({"INFO"}, f"added photo {image.name} ({image.size[0]} x {image.size[1]} px{series})")
         return {"FINISHED"}
 
@@ -163,6 +171,9 @@ class PHOTOPOSE_OT_import_keypoints(NeedsFigure, bpy.types.Operator, ImportHelpe
         if loaded.image_size is not None and tuple(loaded.image_size) != (width, height):
             raise InputError(f"the keypoints are for {loaded.image_size[0]} x {loaded.image_size[1]} px images, "
                              f"the photo is {width} x {height} px")
+        if photo.data.source == "MOVIE" and int(loaded.frames[-1]) >= photo.data.frame_duration:
+            raise InputError(f"keypoint frame {int(loaded.frames[-1])} ({loaded.sources[-1]}) is past the end of "
+                             f"the movie '{photo.data.name}' ({photo.data.frame_duration} frames, numbered from 0)")
         photos = len(fig.photos)
         if photos and photos != len(loaded):
             raise InputError(f"the figure's photo series has {photos} photos but the keypoints have {len(loaded)} "

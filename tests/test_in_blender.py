@@ -233,6 +233,11 @@ def check_series(r: dict) -> None:
     assert ui["tracks"][0] == ["FINISHED"]    # the "tail_tip" track (no such joint) is only a warning
     assert ui["tracks_frames"] == [1, 2, 3, 4, 5] and ui["tracks_pixel_error"] < 1e-3
     assert ui["no_clip"][0] == ["ERROR"] and "'Nope'" in ui["no_clip"][1]
+    assert ui["movie_photo"][0] == ["FINISHED"] and ui["movie_source"] == ["MOVIE", 48]
+    assert ui["movie_import"][0] == ["FINISHED"]
+    assert ui["movie_user"] == [11, 10, True]       # scene frame 11 shows keypoint frame 10's movie frame
+    assert ui["movie_too_long"][0] == ["ERROR"] and "keypoint frame 60" in ui["movie_too_long"][1]
+    assert "48 frames" in ui["movie_too_long"][1]
     assert ui["reload"]["frames"] == 48 and ui["reload"]["marker_error_px"] < 1e-3
     assert ui["reload"]["overrides"] == 1 and ui["reload"]["keys"] == [48]
 

@@ -284,6 +284,37 @@ n2, p2, _ = series_io.stored(fig2, model)
 ui["tracks_frames"] = n2.tolist()
 ui["tracks_pixel_error"] = float(np.nanmax(np.abs(p2 - pixels[:5])))
 ui["no_clip"] = run(bpy.ops.photo_pose.import_tracks, clip="Nope")
+# a movie as the photo series: its frame follows the keypoint frame shown
+movie_scene = bpy.data.scenes.new("movie")
+movie_scene.sequence_editor_create()
+editor = movie_scene.sequence_editor
+strips = editor.strips if hasattr(editor, "strips") else editor.sequences
+strip = strips.new_image("walk", os.path.join(sample_dir, pngs[0]), 1, 1)
+for name in pngs[1:]:
+    strip.elements.append(name)
+movie_scene.frame_start, movie_scene.frame_end = 1, len(pngs)
+movie_scene.render.resolution_x = movie_scene.render.resolution_y = 480
+movie_scene.render.resolution_percentage = 100
+if hasattr(movie_scene.render.image_settings, "media_type"):
+    movie_scene.render.image_settings.media_type = "VIDEO"
+movie_scene.render.image_settings.file_format = "FFMPEG"
+movie_scene.render.ffmpeg.format, movie_scene.render.ffmpeg.codec = "MPEG4", "H264"
+movie = os.path.join(out_dir, "walk.mp4")
+movie_scene.render.filepath = movie
+bpy.ops.render.render(animation=True, scene=movie_scene.name)
+ui["movie_photo"] = run(bpy.ops.photo_pose.add_photo, filepath=movie)
+fig3 = scene.photo_pose.figures[scene.photo_pose.figure_index]
+ui["movie_source"] = [fig3.photo.data.source, fig3.photo.data.frame_duration]
+ui["movie_import"] = run(bpy.ops.photo_pose.import_keypoints, directory=sample_dir, format="openpose", frame_start=1)
+scene.frame_set(11)
+ui["movie_user"] = [fig3.photo.image_user.frame_start, fig3.photo.image_user.frame_offset,
+                    fig3.photo.image_user.use_auto_refresh]
+long_dir = os.path.join(out_dir, "long")
+os.makedirs(long_dir, exist_ok=True)
+for f in files[:2]:
+    with open(f) as src, open(os.path.join(long_dir, os.path.basename(f).replace("000000000001", "000000000060")), "w") as dst:
+        dst.write(src.read())
+ui["movie_too_long"] = run(bpy.ops.photo_pose.import_keypoints, directory=long_dir, format="openpose")
 scene.photo_pose.figure_index = 0
 fig = scene.photo_pose.figures[0]
 # save and reload: the series, its choices and the scrubbing survive
