@@ -42,7 +42,13 @@ def _parser() -> argparse.ArgumentParser:
                        help="skeleton preset or model JSON (default: the format's own, e.g. body25 for "
                        "OpenPose BODY_25; taylor_human gives the paper's 11-bone figure)")
     batch.add_argument("--rig", default=None, metavar="ARMATURE",
-                       help="a Photo Pose rig in the scene to key (default: generate one)")
+                       help="an armature in the scene to key: a Photo Pose rig, or any rig with --map "
+                       "(default: generate one)")
+    batch.add_argument("--map", default=None, metavar="FILE|auto",
+                       help="bone map preset (JSON, saved from the panel) for --rig, or 'auto' to detect it "
+                       "from the bone names; the model's lengths are read from the rig")
+    batch.add_argument("--preset-lengths", action="store_true",
+                       help="with --map: keep the model's own length table instead of the rig's proportions")
     batch.add_argument("--height", type=float, default=1.75, help="real height of a generated rig, metres")
     batch.add_argument("--fps", type=int, default=None, help="scene frame rate (default: keep the scene's)")
     batch.add_argument("--frame-start", type=int, default=1, help="scene frame of the first keypoint frame")
@@ -138,10 +144,16 @@ def batch(args: argparse.Namespace, progress: Callable[[str, int, int], None]) -
         model = core_model.load_model(args.model or rig.get(rig_io.RIG_KEY) or "taylor_human")
     elif args.model is not None:
         model = core_model.load_model(args.model)
+    if args.map is not None and rig is None:
+        raise InputError("--map needs --rig ARMATURE: the armature the map drives")
     loaded = keypoints.load(args.keypoints, args.format, model=model, min_confidence=args.min_confidence or None,
                             person=person, on_error=args.on_error)
     model = loaded.model
-    if rig is not None:
+    bone_map = None
+    height = args.height
+    if rig is not None and args.map is not None:
+        bone_map, model, height = _mapped(rig, model, args.map, args.preset_lengths, args.height)
+    elif rig is not None:
         rig_io.check_rig(rig, model)
     progress("read", len(loaded), len(loaded))
     confidence = np.where(np.isnan(loaded.points[..., 0]), np.nan, loaded.confidence)
@@ -158,10 +170,10 @@ def batch(args: argparse.Namespace, progress: Callable[[str, int, int], None]) -
     frames = args.frame_start + (result.frames - result.frames[0]) * args.step
     if rig is None:
         rig = rig_io.create_rig(bpy.context, model, args.height, "PhotoPoseRig")
-    stage = series_io.Stage(args.height, root_motion=not args.no_root_motion,
+    stage = series_io.Stage(height, root_motion=not args.no_root_motion,
                             ground=0.0 if args.ground else None)
     world = series_io.targets(model, result, stage)
-    keys = series_io.bake(rig, model, frames, world, args.smooth)
+    keys = series_io.bake(rig, model, frames, world, args.smooth, bone_map)
     progress("keys", len(frames), len(frames))
     if args.fps is not None:
         scene.render.fps = args.fps
@@ -180,6 +192,27 @@ def batch(args: argparse.Namespace, progress: Callable[[str, int, int], None]) -
             "flagged_frames": len(result.flagged_frames()), "skipped": [str(f) for f in result.skipped],
             "warnings": list(loaded.warnings), "seconds": time.perf_counter() - start, "written": written,
             "format": loaded.format}
+
+
+def _mapped(rig, model, source: str, preset_lengths: bool, height: float):
+    """``(bone map, model with the rig's lengths, the rig's height)`` for ``--map FILE|auto``."""
+    from .bridge import bonemap as bonemap_io
+    from .core import bonemap
+
+    if rig.type != "ARMATURE":
+        raise InputError(f"--rig {rig.name}: not an armature")
+    if source == "auto":
+        found = bonemap_io.detect(rig, model)
+        if found.unmapped:
+            raise InputError(f"--map auto: {found.message()}; save a map from the panel and pass --map FILE")
+        bone_map = found.map
+    else:
+        bone_map = bonemap.load(source, model)
+    bone_map.check_bones([b.name for b in rig.data.bones], rig.name)
+    if preset_lengths:
+        return bone_map, model, height
+    lengths, rig_height = bonemap_io.rig_lengths(rig, model, bone_map)
+    return bone_map, model.with_lengths(lengths), rig_height
 
 
 def main(argv: Sequence[str] | None = None, progress: Callable[[str, int, int], None] | None = None) -> int:

@@ -44,6 +44,33 @@ class PHOTOPOSE_PG_segment(bpy.types.PropertyGroup):
                          description="Which end of the segment is nearer the camera")
 
 
+def _on_bone(self, context):
+    figure = _figure_of(self)
+    figure.status = state.safe_repose(figure)
+
+
+def _on_map_root(self, context):
+    self.status = state.safe_repose(self)
+
+
+def _on_lengths_source(self, context):
+    try:
+        state.apply_lengths(self)
+    except PhotoPoseError as exc:
+        self.status = str(exc)
+        return
+    self.status = state.safe_repose(self)
+
+
+class PHOTOPOSE_PG_bone(bpy.types.PropertyGroup):
+    """One row of a bone map: the bone that follows a model segment (empty: none)."""
+
+    segment: StringProperty(name="Segment", description="Model segment")
+    bone: StringProperty(name="Bone", update=_on_bone,
+                         description="Bone of the rig that points along this segment (empty: no bone; a girdle "
+                         "then only twists its neighbours)")
+
+
 _KINDS = [("closure", "Closure", "Two joints coincide, or are 'value' apart"),
           ("coplanar", "Coplanar", "Four or more joints lie on one plane"),
           ("colinear", "Colinear", "Three or more joints lie on one line"),
@@ -130,6 +157,14 @@ class PHOTOPOSE_PG_figure(bpy.types.PropertyGroup):
     photo: PointerProperty(name="Photo", type=bpy.types.Object, description="Reference photo (image empty)")
     camera: PointerProperty(name="Camera", type=bpy.types.Object, description="Camera matching the photo")
     rig: PointerProperty(name="Rig", type=bpy.types.Object, description="Armature posed from the photo")
+    bone_map: CollectionProperty(type=PHOTOPOSE_PG_bone)
+    map_root: StringProperty(name="Root Bone", update=_on_map_root,
+                             description="Bone outside the segments that follows the pelvis (turned by the spine "
+                             "and the pelvic line, moved with the hip centre); empty: the first mapped bone")
+    map_family: StringProperty(name="Rig Family", description="Where the bone map came from")
+    lengths_from_rig: BoolProperty(name="Lengths from Rig", default=True, update=_on_lengths_source,
+                                   description="Read the model's relative lengths from the mapped rig's bones "
+                                   "(off: the preset's table)")
     segments: CollectionProperty(type=PHOTOPOSE_PG_segment)
     segment_index: IntProperty(name="Segment")
     s: FloatProperty(name="Scale s", description="Image scale in pixels per model unit (Taylor's s); "
@@ -174,7 +209,7 @@ class PHOTOPOSE_PG_settings(bpy.types.PropertyGroup):
                              description="Draw where the selected segment's limb would go if flipped")
 
 
-classes = (PHOTOPOSE_PG_segment, PHOTOPOSE_PG_constraint, PHOTOPOSE_PG_minimum, PHOTOPOSE_PG_photo,
+classes = (PHOTOPOSE_PG_segment, PHOTOPOSE_PG_bone, PHOTOPOSE_PG_constraint, PHOTOPOSE_PG_minimum, PHOTOPOSE_PG_photo,
            PHOTOPOSE_PG_flag, PHOTOPOSE_PG_override, PHOTOPOSE_PG_figure,
            PHOTOPOSE_PG_settings)
 

@@ -171,8 +171,13 @@ def targets(model: Model, result: Series, stage: Stage) -> np.ndarray:
 
 
 # ------------------------------------------------------------------ the rig
-def chain_of(rig: bpy.types.Object, model: Model) -> posing.Chain:
-    """The :class:`core.posing.Chain` of a generated rig of ``model``."""
+def chain_of(rig: bpy.types.Object, model: Model, bone_map: Any = None) -> posing.Chain:
+    """The :class:`core.posing.Chain` of a generated rig of ``model``, or of any armature
+    driven through ``bone_map`` (a :class:`core.bonemap.BoneMap`)."""
+    if bone_map is not None:
+        from . import bonemap as bonemap_io
+
+        return bonemap_io.chain(rig, model, bone_map)
     rig_io.check_rig(rig, model)
     bones = rig.data.bones
     rest = np.array([np.array(bones[seg.name].matrix_local) for seg in model.tree])
@@ -185,15 +190,17 @@ def chain_of(rig: bpy.types.Object, model: Model) -> posing.Chain:
 
 
 def bake_steps(rig: bpy.types.Object, model: Model, frames: np.ndarray, world: np.ndarray,
-               smooth: float = 0.0) -> Iterator[tuple[str, int, int]]:
+               smooth: float = 0.0, bone_map: Any = None) -> Iterator[tuple[str, int, int]]:
     """Generator: pose ``rig`` at scene ``frames`` from world targets ``(F, J, 3)`` and key it.
 
+    With a ``bone_map`` any armature is driven: its mapped and root bones are keyed,
+    the bones between them are set to their rest pose relative to their parents.
     Yields ``(stage, done, total)``; the scene changes only in the last step.
     Returns the number of keys written.
     """
     if smooth:
         world = smoothing.gaussian(world, frames, smooth)
-    chain = chain_of(rig, model)
+    chain = chain_of(rig, model, bone_map)
     inverse = np.array(rig.matrix_world.inverted())
     local = world @ inverse[:3, :3].T + inverse[:3, 3]
     yield "pose", 0, len(frames)
@@ -202,6 +209,8 @@ def bake_steps(rig: bpy.types.Object, model: Model, frames: np.ndarray, world: n
     yield "pose", len(frames), len(frames)
     curves, columns = [], []
     for b, name in enumerate(chain.names):
+        if chain.mode[b] == posing.PASSIVE:
+            continue
         path = f'pose.bones["{bpy.utils.escape_identifier(name)}"]'
         for i in range(4):
             curves.append(anim.Curve(path + ".rotation_quaternion", i, name))
@@ -210,17 +219,25 @@ def bake_steps(rig: bpy.types.Object, model: Model, frames: np.ndarray, world: n
             for i in range(3):
                 curves.append(anim.Curve(path + ".location", i, name))
                 columns.append(locs[:, b, i])
-    for pose_bone in rig.pose.bones:
-        pose_bone.rotation_mode = "QUATERNION"
+    pose_bones = rig.pose.bones
+    for b, name in enumerate(chain.names):
+        pose_bones[name].rotation_mode = "QUATERNION"
+        if chain.mode[b] == posing.PASSIVE:
+            pose_bones[name].rotation_quaternion = (1.0, 0.0, 0.0, 0.0)
+            pose_bones[name].location = (0.0, 0.0, 0.0)
+            pose_bones[name].scale = (1.0, 1.0, 1.0)
+    if bone_map is None:
+        for pose_bone in pose_bones:
+            pose_bone.rotation_mode = "QUATERNION"
     keys = anim.write(rig, curves, frames, np.stack(columns, -1), f"{rig.name}Action")
     yield "keys", len(frames), len(frames)
     return keys
 
 
 def bake(rig: bpy.types.Object, model: Model, frames: np.ndarray, world: np.ndarray,
-         smooth: float = 0.0) -> int:
+         smooth: float = 0.0, bone_map: Any = None) -> int:
     """:func:`bake_steps` run to the end."""
-    gen = bake_steps(rig, model, frames, world, smooth)
+    gen = bake_steps(rig, model, frames, world, smooth, bone_map)
     while True:
         try:
             next(gen)

@@ -13,6 +13,7 @@ from ..core.errors import InputError, PhotoPoseError
 from ..core.model import Model, load_model
 from ..core.reconstruct import Reconstruction, reconstruct
 from ..core import ranking, solver
+from . import bonemap as bonemap_io
 from . import photo as photo_io
 from . import rig as rig_io
 
@@ -244,11 +245,44 @@ def repose(fig: Any) -> Reconstruction:
     apply_scale(fig, model, s)
     rig = fig.rig
     if rig is not None and rig.name in fig.id_data.objects:
-        rig_io.check_rig(rig, model)
         photo = photo_of(fig)
         targets = rig_io.targets_from_reconstruction(photo, model, result.joints[0], s, _depth(photo, model, s))
-        rig_io.pose_rig(rig, model, targets)
+        bone_map = bonemap_io.map_of(fig, model)
+        if bone_map is None:
+            rig_io.check_rig(rig, model)
+            rig_io.pose_rig(rig, model, targets)
+        else:
+            bonemap_io.pose(rig, model, bone_map, targets)
     return result
+
+
+def world_targets(fig: Any) -> tuple[Model, dict[str, Any]]:
+    """The model and the world joint targets the rig is posed onto (as :func:`repose` computes them)."""
+    result, _, _ = _solve(fig)
+    photo = photo_of(fig)
+    s = float(result.s[0])
+    return result.model, rig_io.targets_from_reconstruction(photo, result.model, result.joints[0], s,
+                                                            _depth(photo, result.model, s))
+
+
+def apply_lengths(fig: Any) -> str:
+    """Make the segment list's lengths the mapped rig's (``lengths_from_rig``) or the preset's,
+    and the figure's height the rig's; returns what is in use, for the panel."""
+    model = base_model(fig)
+    rig = fig.rig
+    bone_map = bonemap_io.map_of(fig, model) if rig is not None else None
+    if fig.lengths_from_rig and bone_map is not None and rig.type == "ARMATURE":
+        lengths, height = bonemap_io.rig_lengths(rig, model, bone_map)
+        sync_segments(fig)
+        for item in fig.segments:
+            item["length"] = lengths.get(item.name, model.segment(item.name).length)
+        fig.height = height
+        kept = [seg.name for seg in model.tree if seg.name not in lengths]
+        fig["lengths_source"] = f"from rig '{rig.name}'" + (f" (preset for {', '.join(kept)})" if kept else "")
+    else:
+        sync_segments(fig, reset_lengths=True)
+        fig["lengths_source"] = f"preset table of '{model.name}'"
+    return fig["lengths_source"]
 
 
 def ghost_lines(fig: Any) -> list[tuple[Any, Any]]:

@@ -1,6 +1,6 @@
 # SPDX-License-Identifier: GPL-3.0-or-later
 """Operators (``PHOTOPOSE_OT_*`` <-> ``bpy.ops.photo_pose.*``): thin, they call ``bridge``."""
 
-from . import photo, place, pose, series
+from . import bonemap, photo, place, pose, series
 
-classes = photo.classes + place.classes + pose.classes + series.classes
+classes = photo.classes + place.classes + pose.classes + series.classes + bonemap.classes

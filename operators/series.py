@@ -9,6 +9,7 @@ import bpy
 from bpy.props import EnumProperty, StringProperty
 from bpy_extras.io_utils import ExportHelper
 
+from ..bridge import bonemap as bonemap_io
 from ..bridge import rig as rig_io
 from ..bridge import series as series_io
 from ..bridge import state
@@ -43,7 +44,7 @@ def _finish(context, fig, result) -> tuple[int, bpy.types.Object]:
                             root_motion=fig.root_motion, ground=0.0 if fig.ground else None)
     world = series_io.targets(model, result, stage)
     frames = series_io.scene_frames(fig, result.frames)
-    keys = series_io.bake(rig, model, frames, world, fig.smooth)
+    keys = series_io.bake(rig, model, frames, world, fig.smooth, bonemap_io.map_of(fig, model))
     state.write_series(fig, result)
     return keys, rig
 

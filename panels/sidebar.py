@@ -129,8 +129,9 @@ class PHOTOPOSE_PT_main(bpy.types.Panel):
         box.label(text="6. Rig", icon="OUTLINER_OB_ARMATURE")
         box.prop(conf, "height")
         box.operator("photo_pose.create_rig", icon="ADD")
-        if conf.rig is not None:
-            box.prop(conf, "rig", text="")
+        box.prop(conf, "rig", text="")
+        if conf.rig is not None and conf.rig.type == "ARMATURE":
+            PHOTOPOSE_PT_main.draw_map(box, conf)
 
         if conf.get("series_frames"):
             box = layout.box()
@@ -162,6 +163,41 @@ class PHOTOPOSE_PT_main(bpy.types.Panel):
             row.operator("photo_pose.export_animation", text="FBX", icon="EXPORT").kind = "FBX"
         if conf.status:
             layout.label(text=conf.status, icon="ERROR")
+
+    @staticmethod
+    def draw_map(box, conf):
+        """Bone map of the chosen armature: a searchable bone per segment, the root, the lengths."""
+        row = box.row(align=True)
+        row.operator("photo_pose.auto_map", icon="AUTO")
+        row.operator("photo_pose.load_map", text="", icon="FILE_FOLDER")
+        row.operator("photo_pose.save_map", text="", icon="FILE_TICK")
+        row.operator("photo_pose.clear_map", text="", icon="X")
+        if not len(conf.bone_map):
+            box.label(text="Generated rig: no bone map needed" if conf.rig.get("photo_pose_model")
+                      else "Press Auto-Map to drive this armature", icon="INFO")
+            return
+        if conf.map_family:
+            box.label(text=f"Bone map: {conf.map_family.replace('_', ' ')}")
+        col = box.column(align=True)
+        col.prop_search(conf, "map_root", conf.rig.data, "bones", text="root")
+        for item in conf.bone_map:
+            col.prop_search(item, "bone", conf.rig.data, "bones", text=item.segment.replace("_", " "))
+        box.prop(conf, "lengths_from_rig")
+        box.label(text=f"Lengths: {conf.get('lengths_source', 'preset table')}", icon="DRIVER_DISTANCE")
+        for line in conf.get("rig_warnings", []):
+            box.label(text=line, icon="ERROR")
+        if conf.get("series_frames"):
+            box.operator("photo_pose.estimate_proportions", icon="DRIVER_DISTANCE")
+        estimate = conf.get("estimated_lengths")
+        if estimate:
+            row = box.row(align=True)
+            for text in ("Segment", "In use", "Subject"):
+                row.label(text=text)
+            for item in conf.segments:
+                row = box.row(align=True)
+                row.label(text=item.name.replace("_", " "))
+                row.label(text=f"{item.length:.3g}")
+                row.label(text=f"{estimate[item.name]:.3g}" if item.name in estimate else "-")
 
 
 classes = (PHOTOPOSE_UL_figures, PHOTOPOSE_UL_segments, PHOTOPOSE_UL_constraints, PHOTOPOSE_UL_flags,

@@ -43,6 +43,12 @@ class FakeLayout:
             raise DrawError(f"{data.bl_rna.identifier} has no property {name!r}")
         self.calls.append(("prop", name))
 
+    def prop_search(self, data, name, search_data, search_name, **kwargs):
+        self.prop(data, name)
+        if search_name not in search_data.bl_rna.properties:
+            raise DrawError(f"{search_data.bl_rna.identifier} has no property {search_name!r}")
+        self.calls.append(("search", name))
+
     def operator(self, idname, **kwargs):
         module, name = idname.split(".")
         if not hasattr(getattr(bpy.ops, module), name):
