@@ -251,3 +251,7 @@ for key, rig, source in (("mixamo", mixamo, preset), ("rigify_generated", rigify
     series[key] = entry
 out["series"] = series
 print("RESULT " + json.dumps(out))
+sys.stdout.flush()
+# bpy 4.2.0 crashes (SIGSEGV) while tearing Python down after a Rigify generation; everything
+# above has run and been reported, so leave without the teardown.
+os._exit(0)
