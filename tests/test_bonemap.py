@@ -13,8 +13,6 @@ from core import bonemap
 from core.errors import InputError
 
 DATA = Path(__file__).parent / "data" / "rigs"
-LIMBS = ["left_forearm", "left_upper_arm", "right_forearm", "right_upper_arm", "left_thigh", "left_foreleg",
-         "right_thigh", "right_foreleg", "spine"]
 MIXAMO = ("Hips Spine Spine1 Spine2 Neck Head LeftShoulder LeftArm LeftForeArm LeftHand RightShoulder RightArm "
           "RightForeArm RightHand LeftUpLeg LeftLeg LeftFoot LeftToeBase RightUpLeg RightLeg RightFoot "
           "RightToeBase").split()
