@@ -122,8 +122,28 @@ def write_pose(rig: bpy.types.Object, chain_: posing.Chain, quats: np.ndarray, l
         pb.scale = (1.0, 1.0, 1.0)
 
 
+def use_fk(rig: bpy.types.Object, bone_map: bonemap.BoneMap) -> list[str]:
+    """A generated Rigify rig's limbs follow their FK controls only with ``IK_FK`` = 1 on the
+    limb's ``*_parent`` bone (Rigify's default is 0, IK): set it where an FK control is mapped.
+    Returns the bones switched."""
+    switched = []
+    pose_bones = rig.pose.bones
+    for bone in bone_map.bones.values():
+        if not bone or "_fk." not in bone:
+            continue
+        base, side = bone.rsplit("_fk.", 1)
+        parent = pose_bones.get(f"{base}_parent.{side}")
+        if parent is not None and "IK_FK" in parent.keys() and parent["IK_FK"] != 1.0:
+            parent["IK_FK"] = 1.0
+            switched.append(parent.name)
+    if switched:
+        rig.update_tag()
+    return switched
+
+
 def pose(rig: bpy.types.Object, model: Model, bone_map: bonemap.BoneMap, world: dict[str, Any]) -> posing.Chain:
     """Pose ``rig`` through ``bone_map`` onto world joint targets (name -> position)."""
+    use_fk(rig, bone_map)
     chain_ = chain(rig, model, bone_map)
     quats, locs = posing.solve(chain_, local_targets(rig, model, world))
     write_pose(rig, chain_, quats[0], locs[0])

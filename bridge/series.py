@@ -201,6 +201,10 @@ def bake_steps(rig: bpy.types.Object, model: Model, frames: np.ndarray, world: n
     if smooth:
         world = smoothing.gaussian(world, frames, smooth)
     chain = chain_of(rig, model, bone_map)
+    if bone_map is not None:
+        from . import bonemap as bonemap_io
+
+        bonemap_io.use_fk(rig, bone_map)  # a Rigify rig's limbs follow the FK controls keyed here
     inverse = np.array(rig.matrix_world.inverted())
     local = world @ inverse[:3, :3].T + inverse[:3, 3]
     yield "pose", 0, len(frames)

@@ -72,6 +72,8 @@ def test_bone_maps_end_to_end(python, extension_zip, tmp_path):
             assert rig[what] <= 0.01, (key, what, rig[what])
         if key in MATCHING:
             assert rig["position"] < 1e-3 and rig["slider_position"] < 1e-3, (key, rig["position"])
+    # Rigify's deform bones (what moves the character's mesh) follow the keyed FK controls
+    assert r["rigs"]["rigify_generated"]["deform_follows_fk_deg"] < 0.01
     assert r["save_map"][0] == ["FINISHED"] and r["preset_in_user_folder"]
     assert r["bad_name"][0] == ["ERROR"] and "plain file name" in r["bad_name"][1]
     assert r["clear_map"][0] == ["FINISHED"] and r["cleared"]

@@ -153,6 +153,14 @@ for key, rig in rigs.items():
     entry["warnings"] = list(fig.get("rig_warnings", []))
     entry["direction_deg"], entry["position"] = errors(rig)
     entry["status"] = fig.status
+    if key == "rigify_generated":  # the deform bones (what moves the mesh) follow the FK controls
+        bpy.context.view_layer.update()
+        worst = 0.0
+        for fk, deform in (("upper_arm_fk.L", "DEF-upper_arm.L"), ("forearm_fk.R", "DEF-forearm.R"),
+                           ("thigh_fk.L", "DEF-thigh.L"), ("shin_fk.R", "DEF-shin.R")):
+            a, b = rig.pose.bones[fk], rig.pose.bones[deform]
+            worst = max(worst, bonemap_io.angle_deg(np.array(a.tail - a.head, dtype=float), np.array(b.tail - b.head, dtype=float)))
+        entry["deform_follows_fk_deg"] = worst
     conf_s = fig.s
     fig.s = 1.2 * conf_s   # the live slider re-poses the mapped rig too
     entry["slider_direction_deg"], entry["slider_position"] = errors(rig)
