@@ -84,6 +84,8 @@ def show_frame(fig: Any, model: Model, frame: int) -> None:
         return
     flat = fig[PIXELS]
     row = np.array(flat[i * n * 2:(i + 1) * n * 2], dtype=float).reshape(n, 2)
+    if frame - int(scene_frames(fig, numbers)[i]) >= fig.series_step:
+        row[:] = np.nan  # a gap in the keypoints: the markers hide, nothing is invented
     _show_photo(fig, i, int(numbers[i]), frame)
     for joint, marker in photo_io.markers(photo).items():
         if joint not in model.observed:

@@ -228,6 +228,9 @@ def check_series(r: dict) -> None:
     assert ui["exported"] == [True, True]
     assert ui["bad_import"][0] == ["ERROR"] and "line 1, column 58" in ui["bad_import"][1]
     assert ui["bad_import_unchanged"]
+    assert ui["gap_import"][0] == ["FINISHED"] and ui["gap_bake"][0] == ["FINISHED"]
+    assert ui["gap_shown"] == {"3": 12, "5": 0, "9": 12}      # frames 4-8 have no keypoints
+    assert ui["gap_keys"] == [1.0, 2.0, 3.0, 9.0, 10.0]       # keyed where there is data only
     assert ui["count_mismatch"][0] == ["ERROR"] and "48 photos" in ui["count_mismatch"][1]
     assert "3 frames" in ui["count_mismatch"][1] and ui["count_mismatch_unchanged"]
     assert ui["tracks"][0] == ["FINISHED"]    # the "tail_tip" track (no such joint) is only a warning

@@ -259,6 +259,25 @@ before = scene_state()
 ui["bad_import"] = run(bpy.ops.photo_pose.import_keypoints, directory=bad, format="openpose")
 ui["bad_import_unchanged"] = scene_state() == before and len(series_io.stored(fig, model)[0]) == len(numbers)
 ui["jump"] = run(bpy.ops.photo_pose.jump_to_flag)
+# a gap in the keypoint numbering: scene frames without keypoints hide the markers
+gap = os.path.join(out_dir, "gap")
+os.makedirs(gap, exist_ok=True)
+for f in files[:3] + files[8:10]:
+    with open(f) as src, open(os.path.join(gap, os.path.basename(f)), "w") as dst:
+        dst.write(src.read())
+gap_png = first_png
+run(bpy.ops.photo_pose.add_photo, filepath=gap_png)
+fig_gap = scene.photo_pose.figures[scene.photo_pose.figure_index]
+ui["gap_import"] = run(bpy.ops.photo_pose.import_keypoints, directory=gap, format="openpose", frame_start=1)
+gap_markers = photo_io.markers(fig_gap.photo)
+shown = {}
+for frame in (3, 5, 9):
+    scene.frame_set(frame)
+    shown[frame] = sum(not m.hide_viewport for m in gap_markers.values())
+ui["gap_shown"] = shown
+ui["gap_bake"] = run(bpy.ops.photo_pose.bake_series)
+ui["gap_keys"] = sorted({f for v in keys_of(fig_gap.rig).values() for f in v})
+scene.photo_pose.figure_index = 0
 # three keypoint files for a 48-photo series: refused, naming both counts
 few = os.path.join(out_dir, "few")
 os.makedirs(few, exist_ok=True)
