@@ -194,6 +194,7 @@ def check_series(r: dict) -> None:
     assert r["keys_per_curve"] == [48] and r["key_frames"] == [1.0, 48.0] and r["fps"] == 24
     assert r["direction_error_deg"] < 0.05          # float32 keys; the solve itself is exact
     assert r["worst_quaternion_dot"] >= 0.0         # sign-continuous
+    assert r["bvh_frames"] == 48 and r["bvh_vs_rig_deg"] < 0.05   # the BVH carries the rig's motion
     assert r["inferred"] == ["left_elbow"]          # the sample's one undetected keypoint
     assert r["rms_cm"] < 12.0 and r["near_accuracy"] > 0.6
     v = r["variants"]

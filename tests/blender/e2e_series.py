@@ -83,6 +83,27 @@ report["keys_per_curve"] = sorted({len(v) for v in keys.values()})
 report["key_frames"] = [min(min(v) for v in keys.values()), max(max(v) for v in keys.values())]
 report["fps"] = bpy.context.scene.render.fps
 
+# the exported BVH says what the rig does: hip angles (rotation- and scale-free) at a few frames
+bvh_io = submodule("core.bvh")
+motion = bvh_io.read_bvh(bvh)
+
+
+def hip_angle(lhip, knee, rhip):
+    a, b = knee - lhip, rhip - lhip
+    return float(np.degrees(np.arctan2(np.linalg.norm(np.cross(a, b)), a @ b)))
+
+
+worst_bvh = 0.0
+for frame in (1, 13, 30):
+    p = motion.positions[frame - 1]
+    from_bvh = hip_angle(p[motion.index("left_thigh")], p[motion.index("left_foreleg")], p[motion.index("right_thigh")])
+    bpy.context.scene.frame_set(frame)
+    pb = rig.pose.bones
+    from_rig = hip_angle(*(np.array(rig.matrix_world @ pb[n].head) for n in ("left_thigh", "left_foreleg", "right_thigh")))
+    worst_bvh = max(worst_bvh, abs(from_bvh - from_rig))
+report["bvh_frames"] = motion.frames
+report["bvh_vs_rig_deg"] = worst_bvh
+
 loaded = keypoints.load(sample_dir, model=model, min_confidence=0.1)
 result = core_series.reconstruct_series(model, loaded.points, loaded.frames)
 frames = 1 + (result.frames - result.frames[0])
