@@ -175,6 +175,11 @@ def batch(args: argparse.Namespace, progress: Callable[[str, int, int], None]) -
     world = series_io.targets(model, result, stage)
     keys = series_io.bake(rig, model, frames, world, args.smooth, bone_map)
     progress("keys", len(frames), len(frames))
+    rig_warnings = []
+    if bone_map is not None:  # non-uniform scale, constraints that fight the pose
+        from .bridge import bonemap as bonemap_io
+
+        rig_warnings = [f"rig '{rig.name}': {w}" for w in bonemap_io.warnings(rig, bone_map)]
     if args.fps is not None:
         scene.render.fps = args.fps
     scene.frame_start, scene.frame_end = int(frames[0]), int(frames[-1])
@@ -190,7 +195,7 @@ def batch(args: argparse.Namespace, progress: Callable[[str, int, int], None]) -
             "inferred_frames": int(result.inferred.any(-1).sum()),
             "inferred_joints": int(result.inferred.sum()),
             "flagged_frames": len(result.flagged_frames()), "skipped": [str(f) for f in result.skipped],
-            "warnings": list(loaded.warnings), "seconds": time.perf_counter() - start, "written": written,
+            "warnings": list(loaded.warnings) + rig_warnings, "seconds": time.perf_counter() - start, "written": written,
             "format": loaded.format}
 
 

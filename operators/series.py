@@ -44,8 +44,10 @@ def _finish(context, fig, result) -> tuple[int, bpy.types.Object]:
                             root_motion=fig.root_motion, ground=0.0 if fig.ground else None)
     world = series_io.targets(model, result, stage)
     frames = series_io.scene_frames(fig, result.frames)
-    keys = series_io.bake(rig, model, frames, world, fig.smooth, bonemap_io.map_of(fig, model))
+    bone_map = bonemap_io.map_of(fig, model)
+    keys = series_io.bake(rig, model, frames, world, fig.smooth, bone_map)
     state.write_series(fig, result)
+    fig["rig_warnings"] = bonemap_io.warnings(rig, bone_map) if bone_map is not None else []
     return keys, rig
 
 
@@ -67,6 +69,8 @@ class PHOTOPOSE_OT_bake_series(bpy.types.Operator):
         message = (f"baked {frames} frames onto '{rig.name}' ({keys} keys) in {seconds:.2f} s; "
                    f"{inferred} frames with inferred joints, {len(result.flagged_frames())} flagged, "
                    f"{len(result.skipped)} skipped")
+        for warning in fig.get("rig_warnings", []):
+            self.report({"WARNING"}, f"rig '{rig.name}': {warning}")
         self.report({"WARNING"} if result.skipped else {"INFO"}, message)
 
     @reports_errors

@@ -93,3 +93,5 @@ def test_bone_maps_end_to_end(python, extension_zip, tmp_path):
         assert set(series["keyed"]) == set(EXPECTED[key][0].values()) | {expected_root}
         assert series["direction_deg"] <= 0.01, (key, series["direction_deg"])
     assert r["series"]["mixamo"]["position"] < 1e-3
+    assert r["series"]["constraint_code"] == 0
+    assert "'mixamorig:LeftForeArm' has constraints (COPY_ROTATION)" in r["series"]["constraint_stderr"]

@@ -257,6 +257,16 @@ for key, rig, source in (("mixamo", mixamo, preset), ("rigify_generated", rigify
                      keyed=sorted({path.split('"')[1] for path, _ in keyed}),
                      keys_per_curve=sorted({len(v) for v in keyed.values()}))
     series[key] = entry
+# a constraint that fights the pose is reported by the batch too
+con = mixamo.pose.bones["mixamorig:LeftForeArm"].constraints.new("COPY_ROTATION")
+con.target = own_rig
+con.subtarget = "spine"
+err = io.StringIO()
+with contextlib.redirect_stderr(err), contextlib.redirect_stdout(io.StringIO()):
+    series["constraint_code"] = cli.main(["batch", "--keypoints", walk, "--model", "taylor_human", "--rig", mixamo.name,
+                                          "--map", preset, "--out", blend, "--quiet"])
+series["constraint_stderr"] = err.getvalue()
+mixamo.pose.bones["mixamorig:LeftForeArm"].constraints.remove(con)
 out["series"] = series
 print("RESULT " + json.dumps(out))
 sys.stdout.flush()
