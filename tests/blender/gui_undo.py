@@ -48,6 +48,19 @@ def steps():
         bpy.ops.ed.undo_push(message="s")
         bpy.ops.ed.undo()
         out["undo_s"] = abs(figure().s - s) < 1e-9 and pose() == rotations
+        # a bone map: auto-map, then a flip through the map; undo restores the pose, then the map
+        bpy.ops.photo_pose.auto_map()
+        bpy.ops.ed.undo_push(message="auto_map")
+        mapped = [(i.segment, i.bone) for i in figure().bone_map]
+        out["auto_mapped"] = bool(mapped) and all(bone for _, bone in mapped)
+        mapped_pose = pose()
+        bpy.ops.photo_pose.flip_near_end(segment="left_forearm")
+        bpy.ops.ed.undo_push(message="flip mapped")
+        out["mapped_flip_changed"] = pose() != mapped_pose
+        bpy.ops.ed.undo()
+        out["mapped_undo_restored"] = pose() == mapped_pose and [(i.segment, i.bone) for i in figure().bone_map] == mapped
+        bpy.ops.ed.undo()
+        out["map_undone"] = not any(i.bone for i in figure().bone_map)
     except Exception:  # noqa: BLE001 - reported to the test
         out["error"] = traceback.format_exc()
     print("RESULT " + json.dumps(out), flush=True)
