@@ -95,7 +95,7 @@ def show_frame(fig: Any, model: Model, frame: int) -> None:
         if not missing:
             local = photo_io.pixel_to_local(photo, float(u), float(v))
             marker.location.x, marker.location.y = local.x, local.y
-        marker.hide_viewport = missing
+        marker.hide_viewport = bool(missing)  # not numpy.bool: Blender 5.2 refuses it
 
 
 def _show_photo(fig: Any, index: int, number: int, frame: int) -> None:
