@@ -21,7 +21,14 @@ In each:
   skipped with a right click), the sidebar's own buttons clicked (Auto Near Ends, Create Rig),
   the view turned to the side with Numpad 3 and framed on the rig (clicked to select it), a row
   of the segment list clicked and its flip arrow clicked, and the ``s`` field dragged with the
-  mouse, with a screenshot after each step (kept in ``out/screenshots/<binary>/``).
+  mouse, with a screenshot after each step (kept in ``out/screenshots/<binary>/``);
+* the photo-series workflow through the real UI (``gui_series.py`` inside Blender,
+  ``gui_series_drive.py`` with xdotool): the walk's 48 photos and OpenPose folder set up by script,
+  *Solve & Bake Series* clicked (rig keyed, flags listed), a long series' modal bake clicked,
+  caught running (screenshot of its status text) and cancelled with Esc (nothing changed), the
+  timeline scrubbed with the arrow keys (markers on each frame's keypoints, the photo swapped),
+  *Go to Flagged Frame* clicked, the *BVH* button's file browser opened (the export itself is
+  called from inside Blender), with the stage's wall time printed per binary.
 
 Every Blender runs in its own session (process group); whatever is left of it (Blender, Xvfb,
 the driver) is killed by id when the run ends, and the root's mounts are undone, even when a
@@ -55,7 +62,8 @@ LOCAL = os.environ.get("BLENDER")
 TARGETS = ["local"] if LOCAL else ["trixie", "sid"]
 OPTIONAL = {"sid"}          # may be uninstallable on a given day; trixie may not
 SCRIPTS = ("harness.py", "e2e_single_photo.py", "e2e_installed.py", "gui_undo.py", "fake_layout.py",
-           "gui_clicks.py", "gui_locate.py", "gui_drive.py", "gui_clicks.sh", "check_batch_blend.py")
+           "gui_clicks.py", "gui_locate.py", "gui_drive.py", "gui_clicks.sh", "check_batch_blend.py",
+           "gui_series.py", "gui_series_drive.py")
 RUN_TIMEOUT = 300           # seconds for one Blender run (a loaded 2-core machine)
 
 
@@ -431,4 +439,168 @@ def test_real_blender_drives_the_ui(runner, built_zip):
     assert drag["near"] == before["near"] and drag["markers"] == before["markers"]
 
     for name in SHOTS:
+        assert (shots / name).read_bytes()[:8] == b"\x89PNG\r\n\x1a\n", name
+
+
+SERIES_SHOTS = ("series-1-setup.png", "series-2-baked.png", "series-3-progress.png", "series-4-cancelled.png",
+                "series-5-scrub.png", "series-6-flagged.png", "series-7-bvh-browser.png")
+LONG_REPEATS = 150          # the walk's 48 OpenPose files, 150 times: a 7,200-frame series
+# taylor_human joint -> BODY_25 keypoint index (samples/walk/README.md: hand = wrist, foot = ankle)
+BODY25 = {"right_shoulder": 2, "right_elbow": 3, "right_hand": 4, "left_shoulder": 5, "left_elbow": 6,
+          "left_hand": 7, "right_hip": 9, "right_knee": 10, "right_foot": 11, "left_hip": 12, "left_knee": 13,
+          "left_foot": 14}
+
+
+def _walk_keypoints(frame: int) -> dict:
+    """The walk's OpenPose keypoints shown at scene ``frame`` (frame 1 is file 0), read from the file:
+    ``{joint: (u, v) or None}`` (None: not detected, ``0, 0, 0``)."""
+    doc = json.loads((WALK / f"walk_{frame - 1:012d}_keypoints.json").read_text())
+    flat = doc["people"][0]["pose_keypoints_2d"]
+    points = {}
+    for joint, k in BODY25.items():
+        u, v, c = flat[3 * k:3 * k + 3]
+        points[joint] = None if c == 0 else (u, v)
+    return points
+
+
+def _check_frame(step: dict, name: str) -> float:
+    """At the frame ``step`` shows: the photo is that frame's PNG, every marker sits on that frame's
+    keypoint (pixels from the marker's local position: ``u = x * longer + w / 2``,
+    ``v = h / 2 - y * longer``, bridge/photo.py's local_to_pixel) and undetected joints are hidden.
+    Returns the worst distance in pixels."""
+    frame = step["frame"]
+    assert step["image"] == f"walk_{frame - 1:012d}.png", (name, frame, step["image"])
+    width, height = step["image_size"]
+    longer = max(width, height)
+    want = _walk_keypoints(frame)
+    assert set(step["markers"]) == set(want), (name, sorted(step["markers"]))
+    worst = 0.0
+    for joint, marker in step["markers"].items():
+        if want[joint] is None:
+            assert marker["hidden"], (name, frame, joint)
+            continue
+        assert not marker["hidden"], (name, frame, joint)
+        x, y = marker["location"]
+        u, v = x * longer + width / 2, height / 2 - y * longer
+        worst = max(worst, abs(u - want[joint][0]), abs(v - want[joint][1]))
+    assert worst < 1e-3, (name, frame, worst)
+    return worst
+
+
+def test_real_blender_series_ui(runner, built_zip, request):
+    """The photo-series workflow as a user drives it through the real UI (``gui_series_drive.py``:
+    xdotool clicks and keys; ``gui_series.py``: Blender's side, which sets the series up by script,
+    finds the buttons with Blender's own hit test and records Blender's state after each step).
+    The stage's wall time is printed, never asserted."""
+    xvfb = _xvfb(runner)
+    work = runner.outside / "series"
+    work.mkdir()
+    shutil.copytree(WALK, work / "walk")
+    long_dir = work / "long"
+    long_dir.mkdir()
+    sources = sorted(WALK.glob("walk_*_keypoints.json"))
+    for r in range(LONG_REPEATS):
+        for i, path in enumerate(sources):
+            shutil.copyfile(path, long_dir / f"long_{r * len(sources) + i:012d}_keypoints.json")
+    inside = runner.inside / "series"
+    started = time.monotonic()
+    out = runner.run(xvfb + ["sh", str(runner.inside / "gui_clicks.sh"), runner.blender(), str(runner.inside),
+                             str(built_zip), str(inside), str(inside / "walk"), "gui_series.py",
+                             "gui_series_drive.py", str(inside / "long")], user="series")
+    wall = time.monotonic() - started
+    say(request, f"REAL BLENDER '{runner.target}': the series UI stage (Blender with a window, bake, a "
+                 f"{LONG_REPEATS * len(sources)}-frame bake cancelled, scrubbing, flags, export) took "
+                 f"{wall:.1f} s wall time")
+    shots = ROOT / "out" / "screenshots" / runner.target
+    shots.mkdir(parents=True, exist_ok=True)
+    for old in shots.glob("series-*"):                       # this run's screenshots only
+        old.unlink()
+    for name in SERIES_SHOTS + ("drive.log", "blender.log"):     # kept as test artifacts, even on failure
+        if (work / name).exists():
+            shutil.copy(work / name, shots / f"series-{name}" if name.endswith(".log") else shots / name)
+    assert "driver failed" not in out.stdout, out.stdout[-3000:]
+    report = _result(out)                 # no traceback: the sidebar drew at every step without one
+    assert "error" not in report, report.get("error")
+    assert report["install"] == ["FINISHED"] and report["tab"] == "Photo Pose"
+    steps = report["steps"]
+    version = tuple(int(v) for v in report["blender"].split(".")[:2])
+
+    # 1. Set up by script: 48 photos as a series, the OpenPose folder on it.
+    assert report["add_photo"] == ["FINISHED"] and report["import"] == ["FINISHED"], report
+    setup = steps["setup"]
+    assert setup["photos"] == 48 and setup["series_frames"] == 48 and setup["frame_range"] == [1, 48]
+    assert setup["frame"] == 1 and setup["rig"] is None and setup["flags"] == []
+    _check_frame(setup, "setup")
+
+    # 2. Solve & Bake Series clicked: the rig, 48 keys per F-Curve, the flags listed and drawn.
+    baked = steps["baked"]
+    assert baked["waited"] and baked["operator"]["idname"] == "photo_pose.bake_series", baked["operator"]
+    assert baked["rig"] is not None and baked["rig_type"] == "ARMATURE" and baked["rig_in_scene"]
+    assert baked["slotted"] == (version >= (4, 4))
+    assert baked["curves"] == 11 * 4 + 15, baked["curves"]  # a quaternion per bone; location for 5 bones
+    assert baked["keys_per_curve"] == [48], baked["keys_per_curve"]
+    assert baked["key_frames"] == [float(f) for f in range(1, 49)]
+    assert len(baked["flags"]) >= 1 and baked["modal"] == []
+    assert report["located"][".figures[0].flag_index"]["found"]          # the flags list is drawn
+    assert steps["flags_drawn"]["flags"] == baked["flags"]
+
+    # 3. A long series' bake caught running, then Esc: cancelled, nothing changed.
+    assert report["long_add_photo"] == ["FINISHED"] and report["long_import"] == ["FINISHED"], report
+    before, running, cancelled = steps["long_before"], steps["running"], steps["cancelled"]
+    assert before["scene"] == report["scenes"]["long"] != report["scenes"]["walk"]
+    assert before["series_frames"] == LONG_REPEATS * 48 and before["rig"] is None and before["modal"] == []
+    assert "photo_pose.bake_series" in running["modal"], running["modal"]   # the click started the modal
+    assert running["objects"] == before["objects"] and running["rig"] is None  # nothing written while it runs
+    assert cancelled["waited"] and "photo_pose.bake_series" not in cancelled["modal"], cancelled["modal"]
+    assert cancelled["operator"] == before["operator"]   # not in the history: it did not finish
+    said = report["reports"]["cancelled"]                 # the Info log: what the status bar showed
+    assert any("series bake cancelled: nothing was changed" in line for line in said), said
+    assert not any("baked 7200" in line or f"baked {LONG_REPEATS * 48}" in line for line in said), said
+    for key in ("objects", "actions", "all_keys", "rig", "flags", "solved", "markers", "frame", "image"):
+        assert cancelled[key] == before[key], key
+    assert cancelled["rig"] is None and cancelled["flags"] == [] and not cancelled["solved"]
+
+    # 4. Scrubbing with the arrow keys: the markers on each frame's keypoints, the photo swapped.
+    start = steps["scrub_start"]
+    assert start["scene"] == report["scenes"]["walk"] and start["frame_range"] == [1, 48]
+    frames = [start["frame"]]
+    for name in ("right_1", "right_2", "right_3", "end", "left"):
+        step = steps[name]
+        assert step["waited"], (name, step["frame"])
+        frames.append(step["frame"])
+        _check_frame(step, name)
+    first = frames[0]
+    assert frames == [first, first + 1, first + 2, first + 3, 48, 47], frames   # Right, Shift+Right, Left
+
+    # 5. Go to Flagged Frame: the selected flag's frame, first the first flag, then the last row clicked.
+    flags = baked["flags"]
+    jumped_first = steps["jumped_first"]
+    assert jumped_first["waited"] and jumped_first["operator"]["idname"] == "photo_pose.jump_to_flag"
+    assert jumped_first["flag_index"] == 0 and jumped_first["frame"] == flags[0][0], (jumped_first["frame"], flags)
+    _check_frame(jumped_first, "jumped_first")
+    selected, jumped = steps["flag_selected"], steps["jumped"]
+    assert selected["waited"] and selected["flag_index"] != steps["before_flag"]["flag_index"]
+    assert jumped["waited"] and jumped["operator"]["idname"] == "photo_pose.jump_to_flag"
+    assert jumped["frame"] == flags[selected["flag_index"]][0] != flags[0][0], (jumped["frame"], flags)
+    _check_frame(jumped, "jumped")
+    hidden = [frame for frame in range(1, 49) if None in _walk_keypoints(frame).values()]
+    visited = [steps[name]["frame"] for name in ("setup", "right_1", "right_2", "right_3", "end", "left",
+                                                 "jumped_first", "jumped")]
+    assert any(frame in hidden for frame in visited), (hidden, visited)   # an undetected joint's marker hid
+
+    # 6. The BVH button clicked: Blender's file browser, a name typed, Export: the file, 48 frames.
+    browser = report["file_browser"][0]
+    assert browser["open"] and "photo_pose.export_animation" in browser["modal"], browser
+    assert browser["filename"].lower() == "untitled.bvh", browser
+    export = steps["export"]
+    assert export["waited"] and not export["file_browser"] and export["modal"] == [], export   # closed
+    written = Path(browser["directory"]) / "series-ui.bvh"
+    text = (runner.outside / written.relative_to(runner.inside)).read_text()
+    assert "\nFrames: 48\n" in text, text[text.find("MOTION"):][:200]
+    said = report["reports"]["end"]
+    assert any(line.startswith("bpy.ops.photo_pose.export_animation(") and str(written) in line and "BVH" in line
+               for line in said), said[-5:]
+    assert any(line.startswith("exported ") and f"frames 1-48 to {written}" in line for line in said), said[-5:]
+
+    for name in SERIES_SHOTS:
         assert (shots / name).read_bytes()[:8] == b"\x89PNG\r\n\x1a\n", name

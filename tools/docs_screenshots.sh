@@ -12,6 +12,8 @@ CACHE="${PHOTOPOSE_ROOT_CACHE:-/var/cache/photo-pose}"
 SHOTS=(
   "7-flip-near-end.png 3-flip-near-end.png 732x640+300+80"
   "8-drag-scale.png 4-drag-scale.png 732x640+300+80"
+  "series-2-baked.png 7-series-baked.png 732x640+300+80"
+  "series-3-progress.png 8-series-progress.png 1050x370+0+430"
 )
 if convert -version 2>/dev/null | grep -q ImageMagick; then
   run() { convert "$@"; }

@@ -1,0 +1,215 @@
+"""Outside Blender, on the same X display: drive the photo-series workflow with xdotool as a user
+would, and take a screenshot (xwd + ImageMagick; Blender's own screenshot is black under Xvfb)
+after each step.  ``python3 gui_series_drive.py WORK`` (the root's system Python; needs xdotool).
+Blender's side is ``gui_series.py``, which set the walk up (48 photos, OpenPose folder).
+
+1. screenshot of the set-up series;
+2. click *Solve & Bake Series*; wait until Blender has it in its operator history (finished);
+   find the flags list in the sidebar (scrolling a page at a time);
+3. a second scene with a long series (thousands of frames): click *Solve & Bake Series*, wait
+   until Blender runs it as a modal operator, screenshot (the status text), press Esc;
+4. back in the walk's scene: Right Arrow three times, Shift+Right, Left Arrow over the 3D view
+   (scrubbing);
+5. *Go to Flagged Frame* (the first flag), then a click on the last row of the flags list and
+   *Go to Flagged Frame* again;
+6. click the *BVH* button: in Blender's file browser, click the file name field, type a name,
+   Enter (and click *Export Animation* if Enter only confirmed the name).
+
+Where a button is comes from Blender (``locate``, see ``gui_locate.py``); after each step
+Blender records its own state (``record``), which the test asserts on.  Any failure exits
+non-zero with the reason; the shell wrapper reports it as "driver failed".
+"""
+
+import json
+import os
+import subprocess
+import sys
+import time
+
+work = sys.argv[1]
+counter = {"n": 0}
+BAKE = "photo_pose.bake_series"
+
+
+def wait_for(path, seconds):
+    deadline = time.time() + seconds
+    while not os.path.exists(path):
+        if time.time() > deadline:
+            sys.exit("timed out waiting for " + os.path.basename(path))
+        time.sleep(0.05)
+
+
+def ask(request, seconds=180):
+    """One request to Blender (``gui_series.py``), one answer."""
+    n = counter["n"]
+    counter["n"] += 1
+    path = os.path.join(work, "request-%d.json" % n)
+    with open(path + ".tmp", "w") as f:
+        json.dump(request, f)
+    os.replace(path + ".tmp", path)
+    answer_path = os.path.join(work, "response-%d.json" % n)
+    wait_for(answer_path, seconds)
+    answer = json.load(open(answer_path))
+    print("%.2f ask" % time.time(), request, "->", answer, flush=True)
+    if "error" in answer:
+        sys.exit("Blender failed on %r:\n%s" % (request, answer["error"]))
+    return answer
+
+
+def xdo(*args):
+    subprocess.run(["xdotool"] + [str(a) for a in args], check=True)
+    time.sleep(0.15)
+
+
+def screenshot(name):
+    subprocess.run("xwd -root -silent | convert xwd:- %s" % os.path.join(work, name), shell=True, check=True)
+    print("%.2f screenshot %s" % (time.time(), name), flush=True)
+
+
+wait_for(os.path.join(work, "ready.json"), 180)
+time.sleep(0.5)
+height = json.load(open(os.path.join(work, "ready.json")))["window"][1]
+window = subprocess.run(["xdotool", "search", "--onlyvisible", "--class", "blender"], capture_output=True,
+                        text=True).stdout.split()
+if not window:
+    sys.exit("no Blender window found")
+geometry = subprocess.run(["xdotool", "getwindowgeometry", "--shell", window[0]], capture_output=True,
+                          text=True).stdout
+pos = dict(line.split("=") for line in geometry.split() if "=" in line)
+left, top = int(pos["X"]), int(pos["Y"])
+
+
+def at(x, y):
+    """Window pixels (origin top left) -> screen pixels."""
+    return left + round(x), top + round(y)
+
+
+def find(want, row=None):
+    """Where the button is; scroll the sidebar a page at a time (down, then up) until it shows
+    (Page Down/Up over an operator button of the sidebar: see ``gui_drive.py``)."""
+    answer = ask({"cmd": "locate", "want": want, "row": row})
+    for key in ["Page_Down"] * 3 + ["Page_Up"] * 6:
+        if answer["found"] or "scroll_at" not in answer:
+            break
+        xdo("mousemove", *at(*answer["scroll_at"]))
+        xdo("key", key)
+        time.sleep(0.3)
+        answer = ask({"cmd": "locate", "want": want, "row": row})
+    if answer["found"]:
+        return answer
+    sys.exit("button %r not found in the sidebar; seen: %r" % (want, answer["seen"]))
+
+
+def click_at(x, y):
+    xdo("mousemove", *at(x, y))
+    xdo("click", "1")
+
+
+# 1. The series as set up (48 photos, their keypoints; frame 1).
+ask({"cmd": "record", "step": "setup"})
+screenshot("series-1-setup.png")
+
+# 2. Solve & Bake Series with a click; Blender has it in its history once it has finished.
+button = find("bpy.ops.photo_pose.bake_series(")
+click_at(button["x"], button["y"])
+ask({"cmd": "record", "step": "baked", "operator": BAKE, "wait": 120})
+flags = find(".figures[0].flag_index")             # the flags list is drawn (scrolled into view)
+ask({"cmd": "record", "step": "flags_drawn"})
+screenshot("series-2-baked.png")
+
+# 3. Cancelling: a long series in a second scene; click, wait until it runs, screenshot, Esc.
+ask({"cmd": "long"})
+ask({"cmd": "record", "step": "long_before", "all_keys": True})
+button = find("bpy.ops.photo_pose.bake_series(")
+click_at(button["x"], button["y"])
+deadline = time.time() + 60
+while BAKE not in ask({"cmd": "modal"})["modal"]:
+    if time.time() > deadline:
+        sys.exit("Solve & Bake Series never ran as a modal operator after the click")
+    time.sleep(0.1)
+time.sleep(0.5)                                    # a few ticks: the status text is up
+screenshot("series-3-progress.png")
+ask({"cmd": "record", "step": "running", "settle": False})
+xdo("key", "Escape")
+ask({"cmd": "record", "step": "cancelled", "idle": BAKE, "wait": 60, "all_keys": True})
+screenshot("series-4-cancelled.png")
+ask({"cmd": "reports", "step": "cancelled"})       # what the status bar said, from the Info log
+
+# 4. Scrubbing the walk over the 3D view: Right Arrow three times (a frame on each), Shift+Right
+#    (the last frame), Left Arrow (one back).
+ask({"cmd": "walk"})
+middle = ask({"cmd": "viewport"})
+xdo("mousemove", *at(middle["x"], middle["y"]))
+start = ask({"cmd": "record", "step": "scrub_start"})["frame"]
+for k in range(1, 4):
+    xdo("key", "Right")
+    ask({"cmd": "record", "step": "right_%d" % k, "frame": start + k, "wait": 30})
+xdo("key", "shift+Right")
+end = ask({"cmd": "record", "step": "end", "differs": {"frame": start + 3}, "wait": 30})["frame"]
+xdo("key", "Left")
+ask({"cmd": "record", "step": "left", "frame": end - 1, "wait": 30})
+screenshot("series-5-scrub.png")
+
+# 5. Go to Flagged Frame with the first flag selected; then a click on the last flag shown (near
+#    the bottom of the list's rows) and Go to Flagged Frame again.
+find(".figures[0].flag_index")
+button = find("bpy.ops.photo_pose.jump_to_flag(")
+click_at(button["x"], button["y"])
+ask({"cmd": "record", "step": "jumped_first", "operator": "photo_pose.jump_to_flag"})
+flags = find(".figures[0].flag_index")
+before = ask({"cmd": "record", "step": "before_flag"})["flag_index"]
+low = min(flags["span"])                           # Blender's y (bottom up) of the lowest row probed
+click_at(flags["x"], height - 1 - (low + 6))
+ask({"cmd": "record", "step": "flag_selected", "differs": {"flag_index": before}, "wait": 10})
+button = find("bpy.ops.photo_pose.jump_to_flag(")
+click_at(button["x"], button["y"])
+ask({"cmd": "record", "step": "jumped", "operator": "photo_pose.jump_to_flag"})
+screenshot("series-6-flagged.png")
+
+# 6. The BVH button: Blender's file browser; a click on its file name field, the name typed,
+#    Enter; the export runs (or a click on its Export button runs it).
+button = find("bpy.ops.photo_pose.export_animation(kind='BVH'", row="bpy.ops.photo_pose.export_animation(")
+click_at(button["x"], button["y"])
+opened = ask({"cmd": "file_browser"})
+if not opened["open"]:
+    sys.exit("the BVH button opened no file browser")
+origin, browser_id = (left, top), window[0]
+if opened["own_window"]:                           # a window of its own: where X put it
+    for other in subprocess.run(["xdotool", "search", "--onlyvisible", "--class", "blender"],
+                                capture_output=True, text=True).stdout.split():
+        if other == window[0]:
+            continue
+        shape = dict(line.split("=") for line in subprocess.run(
+            ["xdotool", "getwindowgeometry", "--shell", other], capture_output=True, text=True).stdout.split()
+            if "=" in line)
+        if [int(shape["WIDTH"]), int(shape["HEIGHT"])] == opened["size"]:
+            origin, browser_id = (int(shape["X"]), int(shape["Y"])), other
+# The pointer into the new window, with the keyboard focus (no window manager gives it): Blender
+# makes the window under the pointer its active one, where buttons light up and take keys.
+xdo("windowfocus", "--sync", browser_id)
+xdo("mousemove", origin[0] + opened["size"][0] // 2, origin[1] + opened["size"][1] // 2)
+time.sleep(0.3)
+row = ask({"cmd": "browser_buttons"})
+if "field" not in row or "execute" not in row:
+    sys.exit("no file name field or Export button in the file browser; seen: %r" % row["seen"])
+xdo("mousemove", origin[0] + row["field"][0], origin[1] + row["field"][1])
+xdo("click", "1")
+time.sleep(0.3)
+xdo("key", "ctrl+a")
+xdo("type", "--delay", "30", "series-ui.bvh")
+time.sleep(0.3)
+screenshot("series-7-bvh-browser.png")
+xdo("key", "Return")
+bvh = os.path.join(opened["directory"], "series-ui.bvh")
+# (a file browser runs its operator without adding it to the history: wait for the file instead)
+done = ask({"cmd": "record", "step": "export", "file": bvh, "closed": True, "wait": 3})
+if not done["waited"]:                             # Enter only confirmed the name: click Export
+    named = ask({"cmd": "file_browser"})
+    if named["filename"] != "series-ui.bvh":
+        sys.exit("typing into the file name field did not set it: %r" % named)
+    xdo("mousemove", origin[0] + row["execute"][0], origin[1] + row["execute"][1])
+    xdo("click", "1")
+    ask({"cmd": "record", "step": "export", "file": bvh, "closed": True, "wait": 60})
+ask({"cmd": "reports", "step": "end"})
+ask({"cmd": "quit"})
+print("driver done", flush=True)
