@@ -371,6 +371,9 @@ def test_real_blender_window_undo(runner, built_zip):
     assert "error" not in report, report.get("error")
     assert report["install"] == ["FINISHED"]
     assert report["flip_changed"] and report["undo_restored"] and report["undo_s"]
+    # a bone map (auto-map on the generated rig), a flip through it, undone step by step
+    assert report["auto_mapped"] and report["mapped_flip_changed"]
+    assert report["mapped_undo_restored"] and report["map_undone"]
 
 
 SHOTS = ("1-placing-joints.png", "2-joints-placed.png", "3-auto-near-ends.png", "4-create-rig.png",
