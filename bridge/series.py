@@ -71,20 +71,22 @@ def index_at(fig: Any, numbers: np.ndarray, frame: int) -> int:
     return i
 
 
-def show_frame(fig: Any, model: Model, frame: int) -> None:
+def show_frame(fig: Any, model: Model, frame: int) -> int | None:
     """Move the markers to the keypoints of the series frame shown at ``frame`` (no undo step,
-    no operator: safe in a frame-change handler).  Joints missing there are hidden."""
+    no operator: safe in a frame-change handler).  Joints missing there are hidden.
+
+    Returns the keypoint frame number shown (None before the series starts or without a photo)."""
     photo = fig.photo
     if photo is None or photo.data is None or not has_series(fig) or 0 in tuple(photo.data.size):
-        return
+        return None
     numbers = np.array(fig[FRAMES], dtype=np.int64)
     n = len(model.observed)
     i = index_at(fig, numbers, frame)
     if i < 0:
-        return
+        return None
     flat = fig[PIXELS]
     row = np.array(flat[i * n * 2:(i + 1) * n * 2], dtype=float).reshape(n, 2)
-    if frame - int(scene_frames(fig, numbers)[i]) >= fig.series_step:
+    if frame - int(fig.series_start + (numbers[i] - numbers[0]) * fig.series_step) >= fig.series_step:
         row[:] = np.nan  # a gap in the keypoints: the markers hide, nothing is invented
     _show_photo(fig, i, int(numbers[i]), frame)
     for joint, marker in photo_io.markers(photo).items():
@@ -96,6 +98,7 @@ def show_frame(fig: Any, model: Model, frame: int) -> None:
             local = photo_io.pixel_to_local(photo, float(u), float(v))
             marker.location.x, marker.location.y = local.x, local.y
         marker.hide_viewport = bool(missing)  # not numpy.bool: Blender 5.2 refuses it
+    return int(numbers[i])
 
 
 def _show_photo(fig: Any, index: int, number: int, frame: int) -> None:
@@ -266,9 +269,9 @@ def on_frame_change(scene: bpy.types.Scene, *_: Any) -> None:
         if not has_series(fig):
             continue
         try:
-            model = state.model_of(fig)
-            show_frame(fig, model, scene.frame_current)
-            state.show_solved(fig, scene.frame_current)
+            number = show_frame(fig, state.model_of(fig), scene.frame_current)
+            if number is not None:
+                state.show_solved(fig, number)
         except PhotoPoseError as exc:
             fig.status = str(exc)
 

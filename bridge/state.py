@@ -388,19 +388,14 @@ def write_series(fig: Any, result: Any) -> None:
         item.kind, item.detail = flag.kind, flag.detail
 
 
-def show_solved(fig: Any, frame: int) -> None:
-    """Show the solved near ends and ``s`` of the series frame at ``frame`` (raw writes: no update)."""
-    from . import series as series_io
-
-    if "series_solved" not in fig.keys() or not series_io.has_series(fig):
+def show_solved(fig: Any, number: int) -> None:
+    """Show the solved near ends and ``s`` of keypoint frame ``number`` (raw writes: no update);
+    nothing when that frame was not solved."""
+    if "series_solved" not in fig.keys():
         return
     solved = np.array(fig["series_solved"], dtype=np.int64)
-    numbers = np.array(fig[series_io.FRAMES], dtype=np.int64)
-    i = series_io.index_at(fig, numbers, frame)
-    if i < 0:
-        return
-    k = int(np.searchsorted(solved, numbers[i]))
-    if k >= len(solved) or solved[k] != numbers[i]:
+    k = int(np.searchsorted(solved, number))
+    if k >= len(solved) or solved[k] != number:
         return
     count = len(fig.segments)
     near = fig["series_near"][k * count:(k + 1) * count]
