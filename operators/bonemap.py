@@ -10,10 +10,11 @@ from bpy.props import StringProperty
 from bpy_extras.io_utils import ImportHelper
 
 from ..bridge import bonemap as bonemap_io
+from ..bridge import series as series_io
 from ..bridge import state
 from ..core import bonemap
 from ..core.errors import InputError
-from .common import figure_ready, reports_errors
+from .common import figure_with, reports_errors
 
 PACKAGE = __package__.rpartition(".")[0]
 
@@ -24,13 +25,8 @@ def maps_folder() -> str:
 
 
 def _armature_ready(cls, context) -> bool:
-    if not figure_ready(cls, context):
-        return False
-    rig = state.active(context.scene).rig
-    if rig is None or rig.type != "ARMATURE":
-        cls.poll_message_set("Choose the armature to drive in the Rig field first")
-        return False
-    return True
+    return figure_with(cls, context, lambda fig: fig.rig is not None and fig.rig.type == "ARMATURE",
+                       "Choose the armature to drive in the Rig field first")
 
 
 def _apply(self, context, fig, model, bone_map) -> None:
@@ -88,12 +84,7 @@ class PHOTOPOSE_OT_save_map(bpy.types.Operator):
 
     @classmethod
     def poll(cls, context):
-        if not figure_ready(cls, context):
-            return False
-        if not bonemap_io.has_map(state.active(context.scene)):
-            cls.poll_message_set("Map some bones first")
-            return False
-        return True
+        return figure_with(cls, context, bonemap_io.has_map, "Map some bones first")
 
     def invoke(self, context, event):
         return context.window_manager.invoke_props_dialog(self)
@@ -148,12 +139,7 @@ class PHOTOPOSE_OT_clear_map(bpy.types.Operator):
 
     @classmethod
     def poll(cls, context):
-        if not figure_ready(cls, context):
-            return False
-        if not len(state.active(context.scene).bone_map):
-            cls.poll_message_set("There is no bone map")
-            return False
-        return True
+        return figure_with(cls, context, lambda fig: len(fig.bone_map) > 0, "There is no bone map")
 
     def execute(self, context):
         fig = state.active(context.scene)
@@ -174,16 +160,10 @@ class PHOTOPOSE_OT_estimate_proportions(bpy.types.Operator):
 
     @classmethod
     def poll(cls, context):
-        if not figure_ready(cls, context):
-            return False
-        if not state.active(context.scene).get("series_frames"):
-            cls.poll_message_set("Import keypoints for a series of frames first")
-            return False
-        return True
+        return figure_with(cls, context, series_io.has_series, "Import keypoints for a series of frames first")
 
     @reports_errors
     def execute(self, context):
-        from ..bridge import series as series_io
         from ..core import proportions
 
         fig = state.active(context.scene)

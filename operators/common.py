@@ -17,6 +17,16 @@ def figure_ready(cls, context) -> bool:
     return True
 
 
+def figure_with(cls, context, wanted, message: str) -> bool:
+    """Whether there is a figure and ``wanted(figure)`` holds; the poll message says why not."""
+    if not figure_ready(cls, context):
+        return False
+    if not wanted(state.active(context.scene)):
+        cls.poll_message_set(message)
+        return False
+    return True
+
+
 class NeedsFigure:
     """Mixin for operators that work on the active figure."""
 

@@ -8,7 +8,7 @@ from mathutils import Vector, geometry
 
 from ..bridge import photo as photo_io
 from ..bridge import state
-from .common import reports_errors
+from .common import figure_ready, reports_errors
 
 
 class JointPlacer:
@@ -126,10 +126,7 @@ class PHOTOPOSE_OT_place_joints(bpy.types.Operator):
         if context.area is None or context.area.type != "VIEW_3D":
             cls.poll_message_set("Use it in a 3D Viewport")
             return False
-        if state.active_or_none(context.scene) is None:
-            cls.poll_message_set("Add a photo first")
-            return False
-        return True
+        return figure_ready(cls, context)
 
     def invoke(self, context, event):
         return self._start(context)

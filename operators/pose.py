@@ -9,7 +9,7 @@ from bpy.props import FloatProperty, IntProperty, StringProperty
 from ..bridge import rig as rig_io
 from ..bridge import state
 from ..core.errors import InputError
-from .common import NeedsFigure, figure_ready, reports_errors
+from .common import NeedsFigure, figure_ready, figure_with, reports_errors
 
 
 class PHOTOPOSE_OT_auto_near_ends(NeedsFigure, bpy.types.Operator):
@@ -158,12 +158,7 @@ class PHOTOPOSE_OT_solve_scale(bpy.types.Operator):
 
     @classmethod
     def poll(cls, context):
-        if not figure_ready(cls, context):
-            return False
-        if not len(state.active(context.scene).constraints):
-            cls.poll_message_set("Add a constraint first")
-            return False
-        return True
+        return figure_with(cls, context, lambda fig: len(fig.constraints) > 0, "Add a constraint first")
 
     @reports_errors
     def execute(self, context):

@@ -14,19 +14,14 @@ from ..bridge import rig as rig_io
 from ..bridge import series as series_io
 from ..bridge import state
 from ..core.errors import InputError, PhotoPoseError
-from .common import figure_ready, reports_errors
+from .common import figure_ready, figure_with, reports_errors
 
 #: Seconds of work per timer tick of the modal bake (the UI stays responsive between).
 TICK = 0.05
 
 
 def _series_ready(cls, context) -> bool:
-    if not figure_ready(cls, context):
-        return False
-    if not series_io.has_series(state.active(context.scene)):
-        cls.poll_message_set("Import keypoints for a series of frames first")
-        return False
-    return True
+    return figure_with(cls, context, series_io.has_series, "Import keypoints for a series of frames first")
 
 
 def _finish(context, fig, result) -> tuple[int, bpy.types.Object]:
@@ -204,11 +199,7 @@ class PHOTOPOSE_OT_jump_to_flag(bpy.types.Operator):
 
     @classmethod
     def poll(cls, context):
-        fig = state.active_or_none(context.scene)
-        if fig is None or not len(fig.flags):
-            cls.poll_message_set("No flagged frames")
-            return False
-        return True
+        return figure_with(cls, context, lambda fig: len(fig.flags) > 0, "No flagged frames")
 
     def execute(self, context):
         fig = state.active(context.scene)
@@ -226,11 +217,7 @@ class PHOTOPOSE_OT_clear_overrides(bpy.types.Operator):
 
     @classmethod
     def poll(cls, context):
-        fig = state.active_or_none(context.scene)
-        if fig is None or not len(fig.overrides):
-            cls.poll_message_set("No overrides")
-            return False
-        return True
+        return figure_with(cls, context, lambda fig: len(fig.overrides) > 0, "No overrides")
 
     def execute(self, context):
         fig = state.active(context.scene)
@@ -254,11 +241,8 @@ class PHOTOPOSE_OT_export_animation(bpy.types.Operator, ExportHelper):
 
     @classmethod
     def poll(cls, context):
-        fig = state.active_or_none(context.scene)
-        if fig is None or fig.rig is None or fig.rig.animation_data is None:
-            cls.poll_message_set("Bake the series first")
-            return False
-        return True
+        return figure_with(cls, context, lambda fig: fig.rig is not None and fig.rig.animation_data is not None,
+                           "Bake the series first")
 
     def check(self, context):
         self.filename_ext = "." + self.kind.lower()
