@@ -46,6 +46,24 @@ MANY = settings(max_examples=120 * _SOAK, deadline=None, suppress_health_check=_
 
 HUMAN = load_model("taylor_human")
 
+#: The Pythons of the bpy venvs made by tools/setup.sh (Blender as a module), from tools/test.sh.
+BPY_PYTHONS = [p for p in os.environ.get("PHOTOPOSE_BPY_PYTHONS", "").split(os.pathsep) if p]
+
+
+@pytest.fixture(scope="session")
+def extension_zip(tmp_path_factory):
+    """The extension built from the source tree by Blender's own tool, once per test session."""
+    import subprocess
+    from pathlib import Path
+
+    tool = os.environ.get("PHOTOPOSE_BLENDER_EXT")
+    if not tool:
+        pytest.skip("PHOTOPOSE_BLENDER_EXT not set: run the suite with tools/test.sh")
+    out = tmp_path_factory.mktemp("zip")
+    subprocess.run([sys.executable, tool, "build", "--source-dir", ROOT, "--output-dir", str(out)],
+                   check=True, capture_output=True)
+    return next(Path(out).glob("photo_pose-*.zip"))
+
 
 # ------------------------------------------------------------------ models
 def chain_dict(lengths, closing_length=None, name="chain", height=None):

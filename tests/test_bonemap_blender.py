@@ -8,15 +8,13 @@ test, and the extension's own rig.  Undo needs a window: bpy as a module has non
 from __future__ import annotations
 
 import json
-import os
 import subprocess
-import sys
 from pathlib import Path
 
 import pytest
 
 ROOT = Path(__file__).resolve().parent.parent
-PYTHONS = [p for p in os.environ.get("PHOTOPOSE_BPY_PYTHONS", "").split(os.pathsep) if p]
+from conftest import BPY_PYTHONS as PYTHONS  # noqa: E402  (and the extension_zip fixture)
 LIMBS = {"left_forearm", "left_upper_arm", "right_forearm", "right_upper_arm", "left_thigh", "left_foreleg",
          "right_thigh", "right_foreleg", "spine"}
 EXPECTED = {
@@ -36,17 +34,6 @@ EXPECTED = {
 }
 #: rigs built with the model's proportions: joints land on the reconstruction
 MATCHING = {"generated", "mixamo"}
-
-
-@pytest.fixture(scope="module")
-def extension_zip(tmp_path_factory) -> Path:
-    tool = os.environ.get("PHOTOPOSE_BLENDER_EXT")
-    if not tool:
-        pytest.skip("PHOTOPOSE_BLENDER_EXT not set: run the suite with tools/test.sh")
-    out = tmp_path_factory.mktemp("zip")
-    subprocess.run([sys.executable, tool, "build", "--source-dir", str(ROOT), "--output-dir", str(out)],
-                   check=True, capture_output=True)
-    return next(out.glob("photo_pose-*.zip"))
 
 
 @pytest.mark.parametrize("python", PYTHONS or [None], ids=lambda p: Path(p).parent.parent.name if p else "none")

@@ -9,9 +9,7 @@ equal the development venv's.
 from __future__ import annotations
 
 import json
-import os
 import subprocess
-import sys
 from pathlib import Path
 
 import numpy as np
@@ -22,18 +20,7 @@ from core.reconstruct import parse_points, reconstruct
 
 ROOT = Path(__file__).resolve().parent.parent
 SAMPLE = ROOT / "samples" / "taylor_pose.json"
-PYTHONS = [p for p in os.environ.get("PHOTOPOSE_BPY_PYTHONS", "").split(os.pathsep) if p]
-
-
-@pytest.fixture(scope="module")
-def extension_zip(tmp_path_factory) -> Path:
-    tool = os.environ.get("PHOTOPOSE_BLENDER_EXT")
-    if not tool:
-        pytest.skip("PHOTOPOSE_BLENDER_EXT not set: run the suite with tools/test.sh")
-    out = tmp_path_factory.mktemp("zip")
-    subprocess.run([sys.executable, tool, "build", "--source-dir", str(ROOT), "--output-dir", str(out)],
-                   check=True, capture_output=True)
-    return next(out.glob("photo_pose-*.zip"))
+from conftest import BPY_PYTHONS as PYTHONS  # noqa: E402  (and the extension_zip fixture)
 
 
 def test_both_blender_builds_are_configured():
