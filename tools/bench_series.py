@@ -12,10 +12,8 @@ frames.  Prints; asserts nothing.
 from __future__ import annotations
 
 import argparse
-import glob
 import os
 import resource
-import subprocess
 import sys
 import tempfile
 import time
@@ -35,12 +33,7 @@ harness.isolate(os.path.join(work, "user"))
 import bpy  # noqa: E402
 import numpy as np  # noqa: E402
 
-tool = os.environ.get("PHOTOPOSE_BLENDER_EXT") or os.path.join(
-    ROOT, ".venv-bpy-5.0.1", "lib", "python3.11", "site-packages", "bpy", "5.0", "scripts", "addons_core",
-    "bl_pkg", "cli", "blender_ext.py")
-subprocess.run([sys.executable, tool, "build", "--source-dir", ROOT, "--output-dir", work], check=True,
-               capture_output=True)
-harness.install(glob.glob(os.path.join(work, "photo_pose-*.zip"))[0], os.path.join(work, "user"))
+harness.install_from_source(ROOT, work)
 keypoints = harness.submodule("core.keypoints")
 core_series = harness.submodule("core.series")
 series_io = harness.submodule("bridge.series")

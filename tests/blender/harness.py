@@ -32,6 +32,22 @@ def install(zip_path: str, user_dir: str) -> list[str]:
                                                            enable_on_install=True))
 
 
+def install_from_source(root: str, work: str) -> list[str]:
+    """Build the extension from the source tree ``root`` with Blender's own tool (in this bpy)
+    into ``work`` and install it into ``work/user`` (the benchmarks' set-up)."""
+    import glob
+    import subprocess
+
+    import bpy
+
+    version = ".".join(str(v) for v in bpy.app.version[:2])
+    tool = os.environ.get("PHOTOPOSE_BLENDER_EXT") or os.path.join(
+        os.path.dirname(bpy.__file__), version, "scripts", "addons_core", "bl_pkg", "cli", "blender_ext.py")
+    subprocess.run([sys.executable, tool, "build", "--source-dir", root, "--output-dir", work], check=True,
+                   capture_output=True)
+    return install(glob.glob(os.path.join(work, "photo_pose-*.zip"))[0], os.path.join(work, "user"))
+
+
 def make_photo(path: str, width: int, height: int) -> str:
     """Write a plain ``width x height`` PNG at ``path`` (a stand-in photo) and return the path."""
     import bpy
