@@ -40,9 +40,8 @@ def install_from_source(root: str, work: str) -> list[str]:
 
     import bpy
 
-    version = ".".join(str(v) for v in bpy.app.version[:2])
     tool = os.environ.get("PHOTOPOSE_BLENDER_EXT") or os.path.join(
-        os.path.dirname(bpy.__file__), version, "scripts", "addons_core", "bl_pkg", "cli", "blender_ext.py")
+        bpy.utils.system_resource("SCRIPTS"), "addons_core", "bl_pkg", "cli", "blender_ext.py")
     subprocess.run([sys.executable, tool, "build", "--source-dir", root, "--output-dir", work], check=True,
                    capture_output=True)
     return install(glob.glob(os.path.join(work, "photo_pose-*.zip"))[0], os.path.join(work, "user"))
