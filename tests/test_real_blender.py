@@ -63,7 +63,7 @@ TARGETS = ["local"] if LOCAL else ["trixie", "sid"]
 OPTIONAL = {"sid"}          # may be uninstallable on a given day; trixie may not
 SCRIPTS = ("harness.py", "e2e_single_photo.py", "e2e_installed.py", "gui_undo.py", "fake_layout.py",
            "gui_clicks.py", "gui_locate.py", "gui_drive.py", "gui_clicks.sh", "check_batch_blend.py",
-           "gui_series.py", "gui_series_drive.py")
+           "gui_series.py", "gui_series_drive.py", "gui_ipc.py")
 RUN_TIMEOUT = 300           # seconds for one Blender run (a loaded 2-core machine)
 
 

@@ -21,44 +21,11 @@ import subprocess
 import sys
 import time
 
+from gui_ipc import Driver  # the script's own folder is on sys.path
+
 work = sys.argv[1]
-counter = {"n": 0}
-
-
-def wait_for(path, seconds):
-    deadline = time.time() + seconds
-    while not os.path.exists(path):
-        if time.time() > deadline:
-            sys.exit("timed out waiting for " + os.path.basename(path))
-        time.sleep(0.05)
-
-
-def ask(request, seconds=120):
-    """One request to Blender (``gui_clicks.py``), one answer."""
-    n = counter["n"]
-    counter["n"] += 1
-    path = os.path.join(work, "request-%d.json" % n)
-    with open(path + ".tmp", "w") as f:
-        json.dump(request, f)
-    os.replace(path + ".tmp", path)
-    answer_path = os.path.join(work, "response-%d.json" % n)
-    wait_for(answer_path, seconds)
-    answer = json.load(open(answer_path))
-    print("ask", request, "->", answer, flush=True)
-    if "error" in answer:
-        sys.exit("Blender failed on %r:\n%s" % (request, answer["error"]))
-    return answer
-
-
-def xdo(*args):
-    subprocess.run(["xdotool"] + [str(a) for a in args], check=True)
-    time.sleep(0.15)
-
-
-def screenshot(name):
-    subprocess.run("xwd -root -silent | convert xwd:- %s" % os.path.join(work, name), shell=True, check=True)
-    print("screenshot", name, flush=True)
-
+drive = Driver(work, seconds=120)
+wait_for, ask, xdo, screenshot = drive.wait_for, drive.ask, drive.xdo, drive.screenshot
 
 wait_for(os.path.join(work, "targets.json"), 120)
 time.sleep(0.5)

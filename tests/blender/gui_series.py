@@ -40,6 +40,7 @@ import time
 import traceback
 
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
+import gui_ipc  # noqa: E402
 import gui_locate  # noqa: E402
 import harness  # noqa: E402
 
@@ -82,10 +83,7 @@ def figure(sc=None):
 
 
 def write_json(name: str, data) -> None:
-    path = os.path.join(work, name)
-    with open(path + ".tmp", "w") as f:
-        json.dump(data, f)
-    os.replace(path + ".tmp", path)  # the driver never reads half a file
+    gui_ipc.write_json(work, name, data)
 
 
 def show(win, area, region) -> None:
@@ -361,32 +359,6 @@ def reports(step: str):
 
 # ----------------------------------------------------------------------------- the request loop
 
-pending = {"n": 0, "job": None, "name": None}
-
-
-def serve():
-    try:
-        if pending["job"] is None:
-            path = os.path.join(work, f"request-{pending['n']}.json")
-            if not os.path.exists(path):
-                return 0.05
-            request = json.load(open(path))
-            pending["name"] = f"response-{pending['n']}.json"
-            pending["job"] = handle(request)
-        try:
-            return next(pending["job"])
-        except StopIteration as done:
-            write_json(pending["name"], done.value)
-            pending.update(n=pending["n"] + 1, job=None)
-            return 0.0
-    except Exception:  # noqa: BLE001 - reported to the test
-        out["error"] = traceback.format_exc()
-        if pending["name"]:
-            write_json(pending["name"], {"error": out["error"]})
-        quit_blender()
-        return None
-
-
 def handle(request):
     cmd = request["cmd"]
     if cmd == "locate":
@@ -434,4 +406,5 @@ def quit_blender():
     bpy.app.timers.register(lambda: bpy.ops.wm.quit_blender() and None, first_interval=0.1)
 
 
+serve = gui_ipc.server(work, out, handle, quit_blender)
 bpy.app.timers.register(setup, first_interval=2.0)

@@ -26,45 +26,14 @@ import subprocess
 import sys
 import time
 
+from gui_ipc import Driver  # the script's own folder is on sys.path
+
 work = sys.argv[1]
-counter = {"n": 0}
 BAKE = "photo_pose.bake_series"
 
 
-def wait_for(path, seconds):
-    deadline = time.time() + seconds
-    while not os.path.exists(path):
-        if time.time() > deadline:
-            sys.exit("timed out waiting for " + os.path.basename(path))
-        time.sleep(0.05)
-
-
-def ask(request, seconds=180):
-    """One request to Blender (``gui_series.py``), one answer."""
-    n = counter["n"]
-    counter["n"] += 1
-    path = os.path.join(work, "request-%d.json" % n)
-    with open(path + ".tmp", "w") as f:
-        json.dump(request, f)
-    os.replace(path + ".tmp", path)
-    answer_path = os.path.join(work, "response-%d.json" % n)
-    wait_for(answer_path, seconds)
-    answer = json.load(open(answer_path))
-    print("%.2f ask" % time.time(), request, "->", answer, flush=True)
-    if "error" in answer:
-        sys.exit("Blender failed on %r:\n%s" % (request, answer["error"]))
-    return answer
-
-
-def xdo(*args):
-    subprocess.run(["xdotool"] + [str(a) for a in args], check=True)
-    time.sleep(0.15)
-
-
-def screenshot(name):
-    subprocess.run("xwd -root -silent | convert xwd:- %s" % os.path.join(work, name), shell=True, check=True)
-    print("%.2f screenshot %s" % (time.time(), name), flush=True)
-
+drive = Driver(work, seconds=180, stamp=True)
+wait_for, ask, xdo, screenshot = drive.wait_for, drive.ask, drive.xdo, drive.screenshot
 
 wait_for(os.path.join(work, "ready.json"), 180)
 time.sleep(0.5)
