@@ -209,17 +209,8 @@ def handle(request):
         return {"x": region.x + x, "y": window.height - 1 - (region.y + y)}
     if cmd == "record":
         return (yield from record(request))
-    if cmd == "quit":
-        yield 0.0
-        quit_blender()
-        return {"bye": True}
     raise ValueError(f"unknown request {request!r}")
 
 
-def quit_blender():
-    print("RESULT " + json.dumps(out), flush=True)
-    bpy.app.timers.register(lambda: bpy.ops.wm.quit_blender() and None, first_interval=0.1)
-
-
-serve = gui_ipc.server(work, out, handle, quit_blender)
+serve = gui_ipc.server(work, out, handle)
 bpy.app.timers.register(setup, first_interval=2.0)

@@ -30,14 +30,7 @@ wait_for, ask, xdo, screenshot = drive.wait_for, drive.ask, drive.xdo, drive.scr
 wait_for(os.path.join(work, "targets.json"), 120)
 time.sleep(0.5)
 doc = json.load(open(os.path.join(work, "targets.json")))
-window = subprocess.run(["xdotool", "search", "--onlyvisible", "--class", "blender"], capture_output=True,
-                        text=True).stdout.split()
-if not window:
-    sys.exit("no Blender window found")
-geometry = subprocess.run(["xdotool", "getwindowgeometry", "--shell", window[0]], capture_output=True,
-                          text=True).stdout
-pos = dict(line.split("=") for line in geometry.split() if "=" in line)
-left, top = int(pos["X"]), int(pos["Y"])
+_, left, top = drive.blender_window()
 
 
 def at(x, y):

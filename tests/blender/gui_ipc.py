@@ -26,9 +26,24 @@ def write_json(work: str, name: str, data) -> None:
 
 # ----------------------------------------------------------------------------- inside Blender
 
-def server(work: str, out: dict, handle, quit_blender):
-    """A ``bpy.app.timers`` function answering the driver's requests with ``handle(request)``;
-    an exception goes into ``out["error"]`` and the response, then ``quit_blender()``."""
+def quit_blender(out: dict) -> None:
+    """Print the script's ``RESULT`` line, then quit Blender from a timer (not inside an operator)."""
+    import bpy
+
+    print("RESULT " + json.dumps(out), flush=True)
+    bpy.app.timers.register(lambda: bpy.ops.wm.quit_blender() and None, first_interval=0.1)
+
+
+def _quit(out: dict):
+    yield 0.0
+    quit_blender(out)
+    return {"bye": True}
+
+
+def server(work: str, out: dict, handle):
+    """A ``bpy.app.timers`` function answering the driver's requests with ``handle(request)``
+    (``{"cmd": "quit"}`` is answered here); an exception goes into ``out["error"]`` and the
+    response, then Blender quits."""
     pending = {"n": 0, "job": None, "name": None}
 
     def serve():
@@ -39,7 +54,7 @@ def server(work: str, out: dict, handle, quit_blender):
                     return 0.05
                 request = json.load(open(path))
                 pending["name"] = f"response-{pending['n']}.json"
-                pending["job"] = handle(request)
+                pending["job"] = _quit(out) if request.get("cmd") == "quit" else handle(request)
             try:
                 return next(pending["job"])
             except StopIteration as done:
@@ -50,7 +65,7 @@ def server(work: str, out: dict, handle, quit_blender):
             out["error"] = traceback.format_exc()
             if pending["name"]:
                 write_json(work, pending["name"], {"error": out["error"]})
-            quit_blender()
+            quit_blender(out)
             return None
 
     return serve
@@ -85,6 +100,18 @@ class Driver:
         if "error" in answer:
             sys.exit("Blender failed on %r:\n%s" % (request, answer["error"]))
         return answer
+
+    @staticmethod
+    def blender_window() -> tuple[str, int, int]:
+        """Blender's main window: its X id and the screen position of its top-left pixel."""
+        window = subprocess.run(["xdotool", "search", "--onlyvisible", "--class", "blender"], capture_output=True,
+                                text=True).stdout.split()
+        if not window:
+            sys.exit("no Blender window found")
+        geometry = subprocess.run(["xdotool", "getwindowgeometry", "--shell", window[0]], capture_output=True,
+                                  text=True).stdout
+        pos = dict(line.split("=") for line in geometry.split() if "=" in line)
+        return window[0], int(pos["X"]), int(pos["Y"])
 
     @staticmethod
     def xdo(*args) -> None:

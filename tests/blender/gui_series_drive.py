@@ -38,14 +38,7 @@ wait_for, ask, xdo, screenshot = drive.wait_for, drive.ask, drive.xdo, drive.scr
 wait_for(os.path.join(work, "ready.json"), 180)
 time.sleep(0.5)
 height = json.load(open(os.path.join(work, "ready.json")))["window"][1]
-window = subprocess.run(["xdotool", "search", "--onlyvisible", "--class", "blender"], capture_output=True,
-                        text=True).stdout.split()
-if not window:
-    sys.exit("no Blender window found")
-geometry = subprocess.run(["xdotool", "getwindowgeometry", "--shell", window[0]], capture_output=True,
-                          text=True).stdout
-pos = dict(line.split("=") for line in geometry.split() if "=" in line)
-left, top = int(pos["X"]), int(pos["Y"])
+window_id, left, top = drive.blender_window()
 
 
 def at(x, y):
@@ -142,11 +135,11 @@ click_at(button["x"], button["y"])
 opened = ask({"cmd": "file_browser"})
 if not opened["open"]:
     sys.exit("the BVH button opened no file browser")
-origin, browser_id = (left, top), window[0]
+origin, browser_id = (left, top), window_id
 if opened["own_window"]:                           # a window of its own: where X put it
     for other in subprocess.run(["xdotool", "search", "--onlyvisible", "--class", "blender"],
                                 capture_output=True, text=True).stdout.split():
-        if other == window[0]:
+        if other == window_id:
             continue
         shape = dict(line.split("=") for line in subprocess.run(
             ["xdotool", "getwindowgeometry", "--shell", other], capture_output=True, text=True).stdout.split()
