@@ -25,17 +25,13 @@ from gui_ipc import Driver  # the script's own folder is on sys.path
 
 work = sys.argv[1]
 drive = Driver(work, seconds=120)
-wait_for, ask, xdo, screenshot = drive.wait_for, drive.ask, drive.xdo, drive.screenshot
+wait_for, ask, xdo, screenshot, at, find = (drive.wait_for, drive.ask, drive.xdo, drive.screenshot,
+                                            drive.at, drive.find)
 
 wait_for(os.path.join(work, "targets.json"), 120)
 time.sleep(0.5)
 doc = json.load(open(os.path.join(work, "targets.json")))
-_, left, top = drive.blender_window()
-
-
-def at(x, y):
-    """Window pixels (origin top left) -> screen pixels."""
-    return left + round(x), top + round(y)
+drive.blender_window()
 
 
 # 1. Place the joints: a click on each one's pixel, a right click to skip one, Enter.  After each
@@ -55,24 +51,6 @@ for k, target in enumerate(doc["targets"]):
 xdo("key", "Return")
 ask({"cmd": "record", "step": "placed", "operator": "photo_pose.place_joints"})
 screenshot("2-joints-placed.png")
-
-
-def find(want, row=None):
-    """Where the button is; scroll the sidebar a page at a time (down, then up) until it shows.
-    Page Down/Up with the pointer over a button of the sidebar is Blender's own key for it: one
-    event per page, so the content never slides a list under the pointer between events (the
-    mouse wheel over a list scrolls the list, not the sidebar)."""
-    answer = ask({"cmd": "locate", "want": want, "row": row})
-    for key in ["Page_Down"] * 3 + ["Page_Up"] * 6:
-        if answer["found"] or "scroll_at" not in answer:
-            break
-        xdo("mousemove", *at(*answer["scroll_at"]))
-        xdo("key", key)
-        time.sleep(0.3)
-        answer = ask({"cmd": "locate", "want": want, "row": row})
-    if answer["found"]:
-        return answer
-    sys.exit("button %r not found in the sidebar; seen: %r" % (want, answer["seen"]))
 
 
 def click(want, step, shot, row=None, **wait):

@@ -101,9 +101,9 @@ class Driver:
             sys.exit("Blender failed on %r:\n%s" % (request, answer["error"]))
         return answer
 
-    @staticmethod
-    def blender_window() -> tuple[str, int, int]:
-        """Blender's main window: its X id and the screen position of its top-left pixel."""
+    def blender_window(self) -> tuple[str, int, int]:
+        """Blender's main window: its X id and the screen position of its top-left pixel
+        (kept for :meth:`at`)."""
         window = subprocess.run(["xdotool", "search", "--onlyvisible", "--class", "blender"], capture_output=True,
                                 text=True).stdout.split()
         if not window:
@@ -111,7 +111,30 @@ class Driver:
         geometry = subprocess.run(["xdotool", "getwindowgeometry", "--shell", window[0]], capture_output=True,
                                   text=True).stdout
         pos = dict(line.split("=") for line in geometry.split() if "=" in line)
-        return window[0], int(pos["X"]), int(pos["Y"])
+        self.left, self.top = int(pos["X"]), int(pos["Y"])
+        return window[0], self.left, self.top
+
+    def at(self, x: float, y: float) -> tuple[int, int]:
+        """Window pixels (origin top left) -> screen pixels."""
+        return self.left + round(x), self.top + round(y)
+
+    def find(self, want: str, row: str | None = None) -> dict:
+        """Where the sidebar button ``want`` is (Blender's hit test, ``{"cmd": "locate"}``); scroll
+        the sidebar a page at a time (down, then up) until it shows.  Page Down/Up with the
+        pointer over a button of the sidebar is Blender's own key for it: one event per page, so
+        the content never slides a list under the pointer between events (the mouse wheel over a
+        list scrolls the list, not the sidebar)."""
+        answer = self.ask({"cmd": "locate", "want": want, "row": row})
+        for key in ["Page_Down"] * 3 + ["Page_Up"] * 6:
+            if answer["found"] or "scroll_at" not in answer:
+                break
+            self.xdo("mousemove", *self.at(*answer["scroll_at"]))
+            self.xdo("key", key)
+            time.sleep(0.3)
+            answer = self.ask({"cmd": "locate", "want": want, "row": row})
+        if answer["found"]:
+            return answer
+        sys.exit("button %r not found in the sidebar; seen: %r" % (want, answer["seen"]))
 
     @staticmethod
     def xdo(*args) -> None:

@@ -33,33 +33,13 @@ BAKE = "photo_pose.bake_series"
 
 
 drive = Driver(work, seconds=180, stamp=True)
-wait_for, ask, xdo, screenshot = drive.wait_for, drive.ask, drive.xdo, drive.screenshot
+wait_for, ask, xdo, screenshot, at, find = (drive.wait_for, drive.ask, drive.xdo, drive.screenshot,
+                                            drive.at, drive.find)
 
 wait_for(os.path.join(work, "ready.json"), 180)
 time.sleep(0.5)
 height = json.load(open(os.path.join(work, "ready.json")))["window"][1]
 window_id, left, top = drive.blender_window()
-
-
-def at(x, y):
-    """Window pixels (origin top left) -> screen pixels."""
-    return left + round(x), top + round(y)
-
-
-def find(want, row=None):
-    """Where the button is; scroll the sidebar a page at a time (down, then up) until it shows
-    (Page Down/Up over an operator button of the sidebar: see ``gui_drive.py``)."""
-    answer = ask({"cmd": "locate", "want": want, "row": row})
-    for key in ["Page_Down"] * 3 + ["Page_Up"] * 6:
-        if answer["found"] or "scroll_at" not in answer:
-            break
-        xdo("mousemove", *at(*answer["scroll_at"]))
-        xdo("key", key)
-        time.sleep(0.3)
-        answer = ask({"cmd": "locate", "want": want, "row": row})
-    if answer["found"]:
-        return answer
-    sys.exit("button %r not found in the sidebar; seen: %r" % (want, answer["seen"]))
 
 
 def click_at(x, y):
