@@ -122,8 +122,9 @@ def batch(args: argparse.Namespace, progress: Callable[[str, int, int], None]) -
 
     from .bridge import rig as rig_io
     from .bridge import series as series_io
-    from .core import keypoints, model as core_model
-    from .core import series as core_series
+    from .core import keypoints
+    from .core import model as core_model
+    from .core.series import sequence as core_series
 
     start = time.perf_counter()
     out, bvh, fbx = _output(args.out, "--out"), _output(args.bvh, "--bvh"), _output(args.fbx, "--fbx")
@@ -202,7 +203,7 @@ def batch(args: argparse.Namespace, progress: Callable[[str, int, int], None]) -
 def _mapped(rig, model, source: str, preset_lengths: bool, height: float):
     """``(bone map, model with the rig's lengths, the rig's height)`` for ``--map FILE|auto``."""
     from .bridge import bonemap as bonemap_io
-    from .core import bonemap
+    from .core.rigging import bonemap
 
     if rig.type != "ARMATURE":
         raise InputError(f"--rig {rig.name}: not an armature")

@@ -18,7 +18,7 @@ from typing import Any
 import bpy
 import numpy as np
 
-from ..core import bonemap, posing
+from ..core.rigging import bonemap, posing
 from ..core.errors import InputError
 from ..core.model import Model
 

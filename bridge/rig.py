@@ -18,7 +18,7 @@ from mathutils import Matrix, Vector
 
 from ..core.errors import InputError
 from ..core.model import Model
-from ..core.posing import bone_tree
+from ..core.rigging.posing import bone_tree
 
 RIG_KEY = "photo_pose_model"
 LENGTHS_KEY = "photo_pose_lengths"

@@ -17,11 +17,12 @@ from typing import Any, Iterator
 import bpy
 import numpy as np
 
-from ..core import posing, smoothing
+from ..core.rigging import posing
+from ..core.series import smoothing
 from ..core.errors import InputError
 from ..core.keypoints import KeypointSeries
 from ..core.model import Model
-from ..core.series import Series
+from ..core.series.sequence import Series
 from . import anim
 from . import photo as photo_io
 from . import rig as rig_io

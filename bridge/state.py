@@ -11,8 +11,9 @@ import numpy as np
 
 from ..core.errors import InputError, PhotoPoseError
 from ..core.model import Model, load_model
-from ..core.reconstruct import Reconstruction, reconstruct
-from ..core import ranking, solver
+from ..core.solve.reconstruct import Reconstruction, reconstruct
+from ..core.rank import ranking
+from ..core.solve import solver
 from . import bonemap as bonemap_io
 from . import photo as photo_io
 from . import rig as rig_io
@@ -139,7 +140,7 @@ def scale_bounds(fig: Any) -> tuple[Model, np.ndarray, float, str]:
     pixels = read_pixels(photo_of(fig), model)
     plane = solver.image_plane(model, solver.as_points(model, pixels)[:1])
     low, limiting = solver.s_min(model, plane)
-    from ..core import occlusion
+    from ..core.solve import occlusion
 
     low = max(float(low[0]), float(occlusion.reach_s_min(model, plane)[0]))
     return model, pixels, low, model.tree[int(limiting[0])].name
@@ -197,7 +198,7 @@ def set_scale(fig: Any, s: float | None = None) -> float:
 
 def scale_from_height(fig: Any, pixels: float) -> float:
     """§3.3: ``s`` = the figure's height in pixels over its relative height (at least ``s_min``)."""
-    from ..core.reconstruct import scale_from_height as from_height
+    from ..core.solve.reconstruct import scale_from_height as from_height
 
     model, _, low, limiting = scale_bounds(fig)
     s = from_height(model, pixels)
@@ -213,7 +214,7 @@ def _names(text: str) -> tuple[str, ...]:
 
 def scale_from_constraints(fig: Any) -> list:
     """Every local minimum of the scene's constraints over ``s`` (§2.1), best first."""
-    from ..core import constraints as core_constraints
+    from ..core.solve import constraints as core_constraints
     if not len(fig.constraints):
         raise InputError("no constraints: add one (closure, coplanar, ...) first")
     model, pixels, low, _ = scale_bounds(fig)
@@ -356,7 +357,7 @@ def series_steps(fig: Any):
     """Generator: solve the figure's series (yields progress), returns the core Series.
 
     Nothing in the scene changes until the caller writes the result."""
-    from ..core import series as core_series
+    from ..core.series import sequence as core_series
     from . import series as series_io
 
     model = model_of(fig)

@@ -1,6 +1,7 @@
 """``python3 -m core``: the core's command line.
 
-Subcommands: ``reconstruct``, ``models``, ``table1``, ``bench``, ``nearends``, ``seriesbench``, ``keypoints``.
+Subcommands: ``reconstruct``, ``models``, ``keypoints`` (the benchmarks are ``python3 -m bench``,
+outside the extension).
 Bad input prints one message naming the problem on stderr and exits with
 status 2, printing nothing on stdout.
 """
@@ -16,12 +17,12 @@ import numpy as np
 from . import jsonio
 from .errors import InputError, PhotoPoseError
 from .model import load_model, preset_names
-from .reconstruct import parse_points, reconstruct
+from .solve.reconstruct import parse_points, reconstruct
 
 EXIT_BAD_INPUT = 2
 
 
-class _Parser(argparse.ArgumentParser):
+class Parser(argparse.ArgumentParser):
     def error(self, message: str) -> None:  # argparse's own exit 2, with our prefix
         self.print_usage(sys.stderr)
         self.exit(EXIT_BAD_INPUT, f"{self.prog}: error: {message}\n")
@@ -92,17 +93,6 @@ def _models(_: argparse.Namespace) -> str:
     return "\n".join(lines)
 
 
-def _table1(args: argparse.Namespace) -> str:
-    from .simulate import __doc__ as protocol, format_table, table1
-
-    ortho = table1(args.trials, args.seed)
-    persp = table1(args.trials, args.seed, perspective_solver=True)
-    head = f"python3 -m core table1 --trials {args.trials} --seed {args.seed}"
-    return "\n\n".join([head, (protocol or "").strip(),
-                        format_table(ortho, "Scaled orthographic solver (Taylor), mean RMS in units:"),
-                        format_table(persp, "Perspective solver with the true focal length, mean RMS in units:")])
-
-
 def _person(text: str) -> Any:
     """``--person``: an index or a selection mode."""
     return int(text) if text.strip().isdigit() else text
@@ -124,15 +114,9 @@ def _keypoints(args: argparse.Namespace) -> dict[str, Any]:
             "warnings": list(series.warnings)}
 
 
-def _bench(args: argparse.Namespace) -> str:
-    from . import bench
-
-    return bench.bench_import(args.files) if args.import_ else bench.run(args.frames)
-
-
 def build_parser() -> argparse.ArgumentParser:
-    parser = _Parser(prog="python3 -m core", description=__doc__.split("\n")[0])
-    sub = parser.add_subparsers(dest="command", required=True, parser_class=_Parser)
+    parser = Parser(prog="python3 -m core", description=__doc__.split("\n")[0])
+    sub = parser.add_subparsers(dest="command", required=True, parser_class=Parser)
     rec = sub.add_parser("reconstruct", help="reconstruct one frame of keypoints from a JSON file")
     rec.add_argument("input", help='JSON: {"model": ..., "points": {"joint": [u, v] or null}, "near": {...}}')
     rec.add_argument("--s", default="min", help="min (default), a number, height:<pixels> or parallel:<segment>")
@@ -145,16 +129,6 @@ def build_parser() -> argparse.ArgumentParser:
                      help="points given as [u, v, confidence] below this count as missing (inferred)")
     rec.set_defaults(run=_reconstruct)
     sub.add_parser("models", help="list the bundled models").set_defaults(run=_models)
-    t1 = sub.add_parser("table1", help="the paper's §3.1 simulation beside its Table 1")
-    t1.add_argument("--trials", type=int, default=100)
-    t1.add_argument("--seed", type=int, default=0)
-    t1.set_defaults(run=_table1)
-    bench = sub.add_parser("bench", help="performance figures (prints; never asserts)")
-    bench.add_argument("--frames", type=int, default=10_000)
-    bench.add_argument("--import", dest="import_", action="store_true",
-                       help="time keypoints.load on --files OpenPose JSON files instead")
-    bench.add_argument("--files", type=int, default=10_000, help="how many files --import writes and loads")
-    bench.set_defaults(run=_bench)
     kp = sub.add_parser("keypoints", help="load a keypoint series (OpenPose, COCO, MediaPipe, CSV); "
                                           "print a JSON summary")
     kp.add_argument("path", help="a keypoint file or a directory of them")
@@ -165,25 +139,11 @@ def build_parser() -> argparse.ArgumentParser:
     kp.add_argument("--on-error", choices=("stop", "skip"), default="stop",
                     help="stop at the first bad file (default) or skip it with a warning")
     kp.set_defaults(run=_keypoints)
-    sub.add_parser("nearends", add_help=False,
-                   help="near-end ranking accuracy on a BVH motion capture clip (--bvh FILE; see --help)")
-    sub.add_parser("seriesbench", add_help=False,
-                   help="a BVH clip filmed by fixed cameras: near ends over a series vs frame by frame")
     return parser
 
 
 def main(argv: Sequence[str] | None = None) -> int:
     argv = list(sys.argv[1:] if argv is None else argv)
-    if argv[:1] in (["nearends"], ["seriesbench"]):  # their options belong to their modules
-        if argv[0] == "nearends":
-            from .mocap_bench import main as bench_main
-        else:
-            from .series_bench import main as bench_main
-        try:
-            return bench_main(argv[1:])
-        except PhotoPoseError as exc:
-            print(f"error: {exc}", file=sys.stderr)
-            return EXIT_BAD_INPUT
     parser = build_parser()
     args = parser.parse_args(argv)
     try:

@@ -12,7 +12,7 @@ from bpy_extras.io_utils import ImportHelper
 from ..bridge import bonemap as bonemap_io
 from ..bridge import series as series_io
 from ..bridge import state
-from ..core import bonemap
+from ..core.rigging import bonemap
 from ..core.errors import InputError
 from .common import figure_with, reports_errors
 
@@ -164,7 +164,7 @@ class PHOTOPOSE_OT_estimate_proportions(bpy.types.Operator):
 
     @reports_errors
     def execute(self, context):
-        from ..core import proportions
+        from ..core.rigging import proportions
 
         fig = state.active(context.scene)
         model = state.base_model(fig)

@@ -14,9 +14,9 @@ from ..bridge import state
 from ..core import jsonio
 from ..core.errors import InputError, PhotoPoseError
 from ..core.model import Model, load_model, preset_names
-from ..core import solver
-from ..core.reconstruct import parse_points
-from ..core.solver import as_near
+from ..core.solve import solver
+from ..core.solve.reconstruct import parse_points
+from ..core.solve.solver import as_near
 from .common import NeedsFigure, reports_errors
 
 #: The photo's longer side when it is added, before a scale is known.

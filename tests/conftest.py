@@ -33,7 +33,7 @@ if ROOT not in sys.path:
     sys.path.insert(0, ROOT)
 
 from core import Model, load_model  # noqa: E402
-from core import solver  # noqa: E402
+from core.solve import solver  # noqa: E402
 
 #: Hypothesis settings for the tests here (no global profile: other test files keep theirs).
 _QUIET = [HealthCheck.too_slow, HealthCheck.data_too_large, HealthCheck.filter_too_much]

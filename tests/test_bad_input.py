@@ -17,11 +17,13 @@ from hypothesis import strategies as st
 from hypothesis.extra import numpy as hnp
 
 from conftest import HUMAN, MANY, SOME, _QUIET, chain_dict, chain_model, make_truth, random_pose
-from core import Model, family, jsonio, load_model, perspective, ranking, solver
-from core import constraints as C
+from core import Model, jsonio, load_model
+from core.solve import family, perspective, solver
+from core.rank import ranking
+from core.solve import constraints as C
 from core.errors import (ConstraintError, InferenceError, InputError, JSONFormatError, ModelError,
                          PhotoPoseError, ScaleError)
-from core.reconstruct import parse_points, reconstruct
+from core.solve.reconstruct import parse_points, reconstruct
 
 N = len(HUMAN.observed)
 

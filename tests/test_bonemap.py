@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 
 from conftest import HUMAN
-from core import bonemap
+from core.rigging import bonemap
 from core.errors import InputError
 
 DATA = Path(__file__).parent / "data" / "rigs"

@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from core.bvh import Motion, forward_kinematics, parse_bvh, read_bvh
+from bench.bvh import Motion, forward_kinematics, parse_bvh, read_bvh
 from core.errors import InputError, PhotoPoseError
 
 
@@ -265,7 +265,7 @@ def cmu_like_clip(frames: int, seed: int = 3) -> str:
 
 
 def test_mocap_benchmark_on_synthetic_clip(tmp_path, capsys) -> None:
-    from core import mocap_bench
+    from bench import nearends as mocap_bench
 
     path = tmp_path / "clip.bvh"
     path.write_text(cmu_like_clip(8))
@@ -284,11 +284,11 @@ def test_mocap_benchmark_on_synthetic_clip(tmp_path, capsys) -> None:
     assert result["models"]["true"]["rms_oracle_cm"]["mean"] < 10.0
     assert mocap_bench.main(["--bvh", str(path), "--cameras", "1", "--step", "4"]) == 0
     printed = capsys.readouterr().out
-    assert "near-end accuracy" in printed and "python -m core.mocap_bench --bvh" in printed
+    assert "near-end accuracy" in printed and "python3 -m bench nearends --bvh" in printed
 
 
 def test_benchmark_cameras_look_at_the_pelvis() -> None:
-    from core import mocap_bench
+    from bench import nearends as mocap_bench
 
     model = mocap_bench.load_model("taylor_human")
     motion = parse_bvh(cmu_like_clip(3))
@@ -311,18 +311,18 @@ def test_core_cli_nearends_runs_the_benchmark(tmp_path) -> None:
     path = tmp_path / "clip.bvh"
     path.write_text(cmu_like_clip(8))
     root = Path(__file__).resolve().parent.parent
-    out = subprocess.run([sys.executable, "-m", "core", "nearends", "--bvh", str(path), "--cameras", "1",
+    out = subprocess.run([sys.executable, "-m", "bench", "nearends", "--bvh", str(path), "--cameras", "1",
                           "--step", "4"], cwd=root, capture_output=True, text=True)
     assert out.returncode == 0, out.stderr
     assert "near-end accuracy" in out.stdout
-    missing = subprocess.run([sys.executable, "-m", "core", "nearends", "--bvh", str(tmp_path / "none.bvh")],
+    missing = subprocess.run([sys.executable, "-m", "bench", "nearends", "--bvh", str(tmp_path / "none.bvh")],
                              cwd=root, capture_output=True, text=True)
     assert missing.returncode == 2 and missing.stdout == "" and "none.bvh" in missing.stderr
 
 
 def test_series_benchmark_on_synthetic_clip(tmp_path, capsys) -> None:
-    from core import series_bench
-    from core.cli import main
+    from bench import seriesbench as series_bench
+    from bench.cli import main
 
     path = tmp_path / "clip.bvh"
     path.write_text(cmu_like_clip(12))

@@ -11,13 +11,18 @@ import numpy as np
 import pytest
 
 import core
-from core import solver
+from core.solve import solver
 
 ROOT = Path(__file__).resolve().parent.parent
 
 
 def run(*args: str, cwd: Path = ROOT) -> subprocess.CompletedProcess:
     return subprocess.run([sys.executable, "-m", "core", *args], cwd=cwd, capture_output=True, text=True)
+
+
+def run_bench(*args: str) -> subprocess.CompletedProcess:
+    """``python3 -m bench``: the benchmarks, outside the extension."""
+    return subprocess.run([sys.executable, "-m", "bench", *args], cwd=ROOT, capture_output=True, text=True)
 
 
 def _exact_case(tmp_path: Path, seed: int = 3):
@@ -110,7 +115,7 @@ def test_models_lists_every_preset():
 
 
 def test_table1_prints_ours_beside_the_paper():
-    out = run("table1", "--trials", "2", "--seed", "1")
+    out = run_bench("table1", "--trials", "2", "--seed", "1")
     assert out.returncode == 0, out.stderr
     assert "0.1176" in out.stdout and "Perspective solver" in out.stdout and "ratio" in out.stdout
 
@@ -168,7 +173,7 @@ def test_demo_script_prints_the_table_and_writes_the_plot(tmp_path):
 
 
 def test_bench_command_prints_its_figures():
-    out = run("bench", "--frames", "300")
+    out = run_bench("perf", "--frames", "300")
     assert out.returncode == 0, out.stderr
     for line in ("speed-up", "rank all 2048", "frame series", "constraint search"):
         assert line in out.stdout

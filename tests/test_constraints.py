@@ -17,9 +17,10 @@ from hypothesis import assume, given
 from hypothesis import strategies as st
 
 from conftest import FEW, HUMAN, SOME, chain_dict, chain_model, make_truth, random_pose, seeds, unit
-from core import Model, solver
-from core import constraints as C
-from core.reconstruct import reconstruct
+from core import Model
+from core.solve import solver
+from core.solve import constraints as C
+from core.solve.reconstruct import reconstruct
 
 ZERO = 1e-18          # residuals are unitless squares: noise-free minima are ~1e-30
 REL = 1e-6

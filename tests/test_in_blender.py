@@ -16,7 +16,7 @@ import numpy as np
 import pytest
 
 import core
-from core.reconstruct import parse_points, reconstruct
+from core.solve.reconstruct import parse_points, reconstruct
 
 ROOT = Path(__file__).resolve().parent.parent
 SAMPLE = ROOT / "samples" / "taylor_pose.json"

@@ -24,7 +24,7 @@ from conftest import FEW, SOME
 from core import Model, keypoints, load_model, preset_names
 from core.errors import InputError, JSONFormatError, PhotoPoseError
 from core.keypoints import layouts
-from core.reconstruct import parse_points
+from core.solve.reconstruct import parse_points
 
 ROOT = Path(__file__).resolve().parent.parent
 BODY25 = layouts.layout("openpose_body25").keypoints
@@ -854,7 +854,7 @@ def test_cli_keypoints_summary_and_bad_input(tmp_path):
 
 
 def test_bench_import_prints_its_figures():
-    from core import bench
+    from bench import perf as bench
 
     text = bench.bench_import(count=30)
     assert "import 30 OpenPose BODY_25 JSON files" in text and "files/s" in text

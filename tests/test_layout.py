@@ -60,6 +60,111 @@ def test_extension_modules_expose_classes_tuples():
         assert "classes" in assigned, module
 
 
+#: The benchmark and evaluation modules (``bench/``): never shipped.
+BENCH_MODULES = {p.name for p in (ROOT / "bench").glob("*.py") if p.name != "__init__.py"} | {
+    "bench.py", "mocap_bench.py", "series_bench.py", "simulate.py", "evaluate.py", "bvh.py"}
+
+
+def _extension_sources() -> list[Path]:
+    """The extension's Python files: the root modules and the runtime packages."""
+    files = [p for p in ROOT.glob("*.py")]
+    for package in ("core", "bridge", "operators", "panels"):
+        files += (ROOT / package).rglob("*.py")
+    return sorted(p for p in files if "__pycache__" not in p.parts)
+
+
+def _module_name(path: Path) -> str:
+    parts = list(path.relative_to(ROOT).with_suffix("").parts)
+    if parts[-1] == "__init__":
+        parts.pop()
+    return ".".join(parts)
+
+
+def _import_graph(paths: list[Path]) -> dict[str, set[str]]:
+    """Module -> the project modules it imports, at the top level or inside functions.
+
+    ``from X import name`` counts as importing X, or X.name where that is a module."""
+    modules = {_module_name(p): p for p in paths}
+    graph: dict[str, set[str]] = {}
+    for name, path in modules.items():
+        package = name if path.name == "__init__.py" else name.rpartition(".")[0]
+        edges: set[str] = set()
+        for node in ast.walk(ast.parse(path.read_text(encoding="utf-8"), str(path))):
+            targets: list[str] = []
+            if isinstance(node, ast.Import):
+                targets = [alias.name for alias in node.names]
+            elif isinstance(node, ast.ImportFrom):
+                if node.level:
+                    base = package.split(".") if package else []
+                    base = base[:len(base) - (node.level - 1)]
+                    stem = ".".join(base + ([node.module] if node.module else []))
+                else:
+                    stem = node.module or ""
+                targets = [f"{stem}.{a.name}".lstrip(".") if f"{stem}.{a.name}".lstrip(".") in modules else stem
+                           for a in node.names]
+            edges.update(t for t in targets if t in modules and t != name)
+        graph[name] = edges
+    return graph
+
+
+def _cycles(graph: dict[str, set[str]]) -> list[list[str]]:
+    """Strongly connected components of more than one module (Tarjan)."""
+    index: dict[str, int] = {}
+    low: dict[str, int] = {}
+    stack: list[str] = []
+    on: set[str] = set()
+    found: list[list[str]] = []
+
+    def visit(v: str) -> None:
+        index[v] = low[v] = len(index)
+        stack.append(v)
+        on.add(v)
+        for w in sorted(graph[v]):
+            if w not in index:
+                visit(w)
+                low[v] = min(low[v], low[w])
+            elif w in on:
+                low[v] = min(low[v], index[w])
+        if low[v] == index[v]:
+            component = []
+            while True:
+                w = stack.pop()
+                on.discard(w)
+                component.append(w)
+                if w == v:
+                    break
+            if len(component) > 1:
+                found.append(sorted(component))
+
+    for v in sorted(graph):
+        if v not in index:
+            visit(v)
+    return found
+
+
+def test_no_import_cycles_between_the_extensions_modules():
+    graph = _import_graph(_extension_sources())
+    assert "bridge.state" in graph and "core.solve.solver" in graph  # the graph is the project's
+    assert _cycles(graph) == []
+
+
+def test_no_import_cycles_in_the_benchmarks():
+    bench = sorted((ROOT / "bench").glob("*.py"))
+    assert _cycles(_import_graph(bench)) == []
+
+
+def test_the_cycle_finder_finds_a_lazy_cycle(tmp_path):
+    # a cycle through an import inside a function counts
+    graph = {"a": {"b"}, "b": {"c"}, "c": {"a"}, "d": {"a"}}
+    assert _cycles(graph) == [["a", "b", "c"]]
+
+
+def test_core_never_imports_the_benchmarks_or_the_extension():
+    offenders = {str(p.relative_to(ROOT)): sorted(_imports(p) & {"bench", "bridge", "operators", "panels"})
+                 for p in (ROOT / "core").rglob("*.py")}
+    assert {k: v for k, v in offenders.items() if v} == {}
+
+
 def _need_blender_ext() -> str:
     if not BLENDER_EXT or not Path(BLENDER_EXT).exists():
         pytest.skip("PHOTOPOSE_BLENDER_EXT not set: run the suite with tools/test.sh, which installs "
@@ -83,9 +188,16 @@ def test_built_zip_holds_the_extension_and_no_dev_files(tmp_path):
     names = zipfile.ZipFile(zip_path).namelist()
     for required in ("blender_manifest.toml", "__init__.py", "operators/__init__.py", "panels/__init__.py",
                      "properties.py", "bridge/__init__.py", "bridge/rig.py",
-                     "core/__init__.py", "core/solver.py", "core/presets/taylor_human.json"):
+                     "core/__init__.py", "core/solve/solver.py", "core/model/presets/taylor_human.json",
+                     "core/keypoints/formats/openpose_body25.json", "core/rigging/rigmaps/rigify_metarig.json"):
         assert required in names
     for name in names:
         top = name.split("/")[0]
-        assert top not in {"tests", "tools", ".ci", ".git", "samples"} and not top.startswith(".venv"), name
+        assert top not in {"tests", "tools", ".ci", ".git", "samples", "bench", "docs"} and not top.startswith(".venv"), name
         assert "__pycache__" not in name and not name.endswith(".pyc"), name
+    # no benchmark or evaluation code anywhere in the zip, whatever folder it would sit in
+    runtime_only = {name for name in names if name.rsplit("/", 1)[-1] in BENCH_MODULES}
+    assert runtime_only == set()
+    # and everything in the zip that is Python is importable runtime code of the extension
+    python = {name for name in names if name.endswith(".py")}
+    assert python == {str(p.relative_to(ROOT)) for p in _extension_sources()}

@@ -6,9 +6,9 @@ import numpy as np
 import pytest
 
 import core
-from core import occlusion, solver
+from core.solve import occlusion, solver
 from core.errors import InferenceError
-from core.reconstruct import reconstruct
+from core.solve.reconstruct import reconstruct
 
 HUMAN = core.load_model("taylor_human")
 

@@ -8,7 +8,7 @@ from hypothesis import given
 from hypothesis import strategies as st
 
 from conftest import FEW, SOME, HUMAN, random_pose, tree_models
-from core import posing
+from core.rigging import posing
 from core.errors import InputError
 
 
@@ -107,7 +107,7 @@ def test_degenerate_targets_are_refused_naming_the_bone():
 
 
 # ------------------------------------------------------------------ mapped armatures
-from core import bonemap  # noqa: E402
+from core.rigging import bonemap  # noqa: E402
 
 _ARM_MAP = bonemap.BoneMap("taylor_human", {
     "left_upper_arm": "arm.L", "left_forearm": "forearm.L", "right_upper_arm": "arm.R", "right_forearm": "forearm.R",

@@ -240,7 +240,7 @@ def _pose(model: Model, points: dict) -> np.ndarray:
 
 
 def _penalty():
-    prior = pytest.importorskip("core.prior")
+    prior = pytest.importorskip("core.rank.prior")
     if not hasattr(prior, "penalty"):
         pytest.skip("core.prior has no penalty()")
     return prior.penalty

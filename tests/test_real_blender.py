@@ -61,7 +61,7 @@ WALK = ROOT / "samples" / "walk"                    # 48 OpenPose BODY_25 frames
 LOCAL = os.environ.get("BLENDER")
 TARGETS = ["local"] if LOCAL else ["trixie", "sid"]
 OPTIONAL = {"sid"}          # may be uninstallable on a given day; trixie may not
-SCRIPTS = ("harness.py", "e2e_single_photo.py", "e2e_installed.py", "gui_undo.py", "fake_layout.py",
+SCRIPTS = ("e2e_single_photo.py", "e2e_installed.py", "gui_undo.py", "fake_layout.py",
            "gui_clicks.py", "gui_locate.py", "gui_drive.py", "gui_clicks.sh", "check_batch_blend.py",
            "gui_series.py", "gui_series_drive.py", "gui_ipc.py")
 RUN_TIMEOUT = 300           # seconds for one Blender run (a loaded 2-core machine)
@@ -160,6 +160,7 @@ class Runner:
         self.outside.mkdir(parents=True)
         for name in SCRIPTS:
             shutil.copy(ROOT / "tests" / "blender" / name, self.outside / name)
+        shutil.copy(ROOT / "bench" / "harness.py", self.outside / "harness.py")  # beside the scripts
         shutil.copy(SAMPLE, self.outside / "sample.json")
         shutil.copy(SAMPLE.with_suffix(".png"), self.outside / "sample.png")
 

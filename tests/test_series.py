@@ -9,8 +9,10 @@ from hypothesis import given
 from hypothesis import strategies as st
 
 from conftest import FEW, SOME, HUMAN, project, standing_human, true_near
-from core import prior, ranking, series, solver
-from core.dynprog import viterbi
+from core.rank import prior, ranking
+from core.series import sequence as series
+from core.solve import solver
+from core.series.dynprog import viterbi
 from core.errors import InputError, PhotoPoseError
 
 

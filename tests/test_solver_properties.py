@@ -19,9 +19,13 @@ from hypothesis import strategies as st
 from conftest import (FEW, HUMAN, MANY, SOME, Truth, aspects, make_truth, models, random_pose,
                       root_to_zero, segment_lengths, seeds, size_of, standing_human, true_near,
                       truths, tree_models)
-from core import Model, errors, family, load_model, perspective, preset_names, prior
-from core import ranking, solver
-from core.reconstruct import parse_points, reconstruct
+from core import Model, errors, load_model, preset_names
+from core.solve import family, perspective
+from core.rank import prior
+from core.rank import ranking
+from core.solve import solver
+from core.solve.reconstruct import parse_points, reconstruct
+from bench.perf import loop_solve  # the benchmark's per-frame baseline: an independent reference
 
 
 def near_rows(data, model, frames=None):
@@ -301,7 +305,7 @@ def test_many_frames_at_once_equal_each_frame_alone(stack, aspect, data):
     for f in range(len(frames)):
         alone = solver.solve(m, plane[f:f + 1], s[f:f + 1], near[f:f + 1])
         np.testing.assert_allclose(together[f], alone[0], rtol=1e-13, atol=1e-13 * size_of(m))
-    looped = solver.loop_solve(m, pixels, s, near, aspect)
+    looped = loop_solve(m, pixels, s, near, aspect)
     # At s = s_min (factor 1) the limiting segment's depth is the square root of a rounding
     # residue, so one ulp of difference in the midpoints (BLAS kernels differ between one
     # frame and many) shows as ~1e-8 of its length; elsewhere the paths agree to 1e-12.

@@ -16,8 +16,8 @@ import tempfile
 import time
 
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
-sys.path.insert(0, os.path.join(ROOT, "tests", "blender"))
-import harness  # noqa: E402
+sys.path.insert(0, ROOT)  # dev tool: the repository's bench package (bench.harness installs the zip)
+from bench import harness  # noqa: E402
 
 work = tempfile.mkdtemp(prefix="photo-pose-bench-")
 harness.isolate(os.path.join(work, "user"))
@@ -26,7 +26,7 @@ import numpy as np  # noqa: E402
 
 harness.install_from_source(ROOT, work)
 core_model = harness.submodule("core.model")
-core_rec = harness.submodule("core.reconstruct")
+core_rec = harness.submodule("core.solve.reconstruct")
 
 sample = os.path.join(ROOT, "samples", "taylor_pose.json")
 doc = json.load(open(sample))

@@ -20,8 +20,8 @@ import time
 import tracemalloc
 
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
-sys.path.insert(0, os.path.join(ROOT, "tests", "blender"))
-import harness  # noqa: E402
+sys.path.insert(0, ROOT)  # dev tool: the repository's bench package (bench.harness installs the zip)
+from bench import harness  # noqa: E402
 
 parser = argparse.ArgumentParser(description=__doc__.split("\n")[0])
 parser.add_argument("--frames", type=int, default=10_000)
@@ -35,7 +35,7 @@ import numpy as np  # noqa: E402
 
 harness.install_from_source(ROOT, work)
 keypoints = harness.submodule("core.keypoints")
-core_series = harness.submodule("core.series")
+core_series = harness.submodule("core.series.sequence")
 series_io = harness.submodule("bridge.series")
 rig_io = harness.submodule("bridge.rig")
 model = harness.submodule("core.model").load_model("taylor_human")
@@ -77,7 +77,7 @@ print(f"  peak Python/numpy memory (tracemalloc, second pass): {peak / 2**20:.0f
 # keyframe_insert per frame vs the bulk write, on the same first frames
 n = min(args.insert_frames, args.frames)
 chain = series_io.chain_of(rig, model)
-posing = harness.submodule("core.posing")
+posing = harness.submodule("core.rigging.posing")
 inverse = np.array(rig.matrix_world.inverted())
 local = world[:n] @ inverse[:3, :3].T + inverse[:3, 3]
 quats, locs = posing.solve(chain, local)

@@ -19,8 +19,10 @@ ROOT = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(ROOT))  # dev script: make the repository's core importable
 
 import core  # noqa: E402
-from core import evaluate, ranking, solver  # noqa: E402
-from core.reconstruct import parse_points, reconstruct  # noqa: E402
+from bench import evaluate  # noqa: E402
+from core.rank import ranking
+from core.solve import solver
+from core.solve.reconstruct import parse_points, reconstruct  # noqa: E402
 
 
 def main(argv: list[str] | None = None) -> int:

@@ -21,9 +21,9 @@ import sys
 import time
 
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
-sys.path.insert(0, os.path.join(ROOT, "tests", "blender"))  # dev tool: the test harness installs the zip
+sys.path.insert(0, ROOT)  # dev tool: the repository's bench package (bench.harness installs the zip)
 
-from harness import install, isolate, submodule  # noqa: E402
+from bench.harness import install, isolate, submodule  # noqa: E402
 
 parser = argparse.ArgumentParser(description=__doc__.split("\n")[0])
 parser.add_argument("zip")
@@ -39,9 +39,9 @@ import numpy as np  # noqa: E402
 
 install(os.path.abspath(args.zip), os.path.join(out, "user"))
 cli = submodule("cli")
-evaluate = submodule("core.evaluate")
+from bench import evaluate  # noqa: E402  (the repository's evaluation code: not in the zip)
 keypoints = submodule("core.keypoints")
-core_series = submodule("core.series")
+core_series = submodule("core.series.sequence")
 series_io = submodule("bridge.series")
 model = submodule("core.model").load_model("taylor_human")
 

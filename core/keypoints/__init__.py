@@ -24,7 +24,7 @@ Formats (:data:`FORMATS`) and their rules:
 * ``csv`` (:mod:`.plain_csv`): ``frame,joint,u,v[,confidence]`` with the
   target model's joint names; default model ``taylor_human``.
 
-Mapping a layout's keypoints onto a model is data, ``core/formats/*.json``
+Mapping a layout's keypoints onto a model is data, ``core/keypoints/formats/*.json``
 (:mod:`.layouts`): every layout maps onto its native preset and onto
 ``taylor_human`` (hand = wrist, foot = ankle); a model that is not a preset
 takes the keypoints whose names equal its joints.
@@ -38,7 +38,7 @@ file, line and column for malformed JSON) naming the file and line or person.
 from __future__ import annotations
 
 from .loader import FORMATS, detect_format, load
-from .series import KeypointSeries
+from .container import KeypointSeries
 from .tracks import from_tracks
 
 __all__ = ["FORMATS", "KeypointSeries", "detect_format", "from_tracks", "load"]

@@ -26,7 +26,7 @@ from ..model import Model
 from . import people
 from .layouts import Layout, map_indices
 from .raw import Notes, RawFrame
-from .series import KeypointSeries
+from .container import KeypointSeries
 
 OUTSIDE = "points outside the image"
 EMPTY = "frames without a joint"

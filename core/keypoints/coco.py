@@ -18,7 +18,7 @@ from typing import Any
 
 from .. import jsonio
 from ..errors import InputError
-from . import numbers
+from . import checks
 from .files import trailing_number
 from .layouts import layout
 from .raw import FileResult, RawFrame
@@ -38,7 +38,7 @@ def _keypoints(item: Any, where: str) -> list | None:
     if not isinstance(values, list) or len(values) != 3 * len(names):
         size = len(values) if isinstance(values, list) else type(values).__name__
         raise InputError(f"{where}: 'keypoints' has {size} numbers; expected 51 (17 COCO keypoints x [x, y, v])")
-    numbers.check_triples(values, where, names)
+    checks.check_triples(values, where, names)
     return values
 
 
@@ -63,9 +63,9 @@ def _scored(values: list) -> list[float]:
 
 
 def _image_id(value: Any, where: str) -> int:
-    number = numbers.whole(value)
+    number = checks.whole(value)
     if number is None:
-        raise InputError(f"{where}: 'image_id' {numbers.describe(value)} is not an integer")
+        raise InputError(f"{where}: 'image_id' {checks.describe(value)} is not an integer")
     return number
 
 
@@ -94,15 +94,15 @@ def _images(doc: dict, path: str) -> list[dict]:
         where = f"{path}: images[{k}]"
         if not isinstance(image, dict):
             raise InputError(f"{where}: expected an object with 'id'")
-        image_id = numbers.whole(image.get("id"))
+        image_id = checks.whole(image.get("id"))
         if image_id is None:
-            raise InputError(f"{where}: 'id' {numbers.describe(image.get('id'))} is not an integer")
+            raise InputError(f"{where}: 'id' {checks.describe(image.get('id'))} is not an integer")
         if image_id in seen:
             raise InputError(f"{where}: image id {image_id} appears twice")
         seen.add(image_id)
         size = None
         if "width" in image or "height" in image:
-            size = numbers.image_size(image.get("width"), image.get("height"), where)
+            size = checks.image_size(image.get("width"), image.get("height"), where)
         name = image.get("file_name")
         out.append({"id": image_id, "name": name if isinstance(name, str) else None, "size": size})
     return sorted(out, key=lambda im: im["id"])
@@ -142,7 +142,7 @@ def _annotations(doc: dict, path: str) -> FileResult:
     warnings: list[str] = []
     if without:
         warnings.append(f"{path}: {without} annotation(s) without 'keypoints' ignored")
-    frames = [RawFrame(n, path, f"{path}: image {numbers.describe(im['name'])} (id {numbers.describe(im['id'])})",
+    frames = [RawFrame(n, path, f"{path}: image {checks.describe(im['name'])} (id {checks.describe(im['id'])})",
                        people.get(im["id"], []), im["size"])
               for n, im in zip(_frame_numbers(images, path, warnings), images)]
     return FileResult(path, LAYOUT, frames, warnings)
@@ -156,7 +156,7 @@ def _results(doc: list, path: str) -> FileResult:
         if values is None:
             raise InputError(f"{where}: a detection result needs 'keypoints'")
         people.setdefault(_image_id(item.get("image_id"), where), []).append(_scored(values))
-    frames = [RawFrame(n, path, f"{path}: image_id {numbers.describe(image_id)}", people[image_id])
+    frames = [RawFrame(n, path, f"{path}: image_id {checks.describe(image_id)}", people[image_id])
               for n, image_id in enumerate(sorted(people))]
     return FileResult(path, LAYOUT, frames)
 

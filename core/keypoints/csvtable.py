@@ -7,7 +7,7 @@ import io
 from dataclasses import dataclass
 
 from ..errors import InputError
-from . import numbers
+from . import checks
 from .files import read_text
 
 #: Column pairs that carry a row's image size, in order of preference.
@@ -59,8 +59,8 @@ def row_size(table: Table, line: int, cells: list[str], columns: tuple[int, int]
     if not width and not height:
         return None
     where = f"{table.path}:{line}"
-    return numbers.image_size(numbers.text_integer(width, f"{where}: image width"),
-                              numbers.text_integer(height, f"{where}: image height"), where)
+    return checks.image_size(checks.text_integer(width, f"{where}: image width"),
+                              checks.text_integer(height, f"{where}: image height"), where)
 
 
 def read(path: str) -> Table:

@@ -7,7 +7,7 @@ import re
 from typing import Sequence
 
 from ..errors import InputError
-from .numbers import INT64_MAX
+from .checks import INT64_MAX
 
 _DIGITS = re.compile(r"([0-9]+)")
 _TRAILING = re.compile(r"([0-9]+)(?!.*[0-9])")

@@ -1,4 +1,4 @@
-"""Keypoint layouts (``core/formats/*.json``) and their maps onto models.
+"""Keypoint layouts (``core/keypoints/formats/*.json``) and their maps onto models.
 
 A layout file names a detector's keypoints in its order, the format that
 writes them, the native preset, and per target preset a map
@@ -20,7 +20,7 @@ from .. import jsonio
 from ..errors import InputError, PhotoPoseError
 from ..model import Model, load_model, preset_names
 
-_CORE_PACKAGE = __package__.rpartition(".")[0]
+_PACKAGE = __package__
 
 
 @dataclass(frozen=True)
@@ -60,15 +60,15 @@ def _parse(data: Any, source: str) -> Layout:
 
 @lru_cache(maxsize=None)
 def layout(name: str) -> Layout:
-    """The bundled layout ``core/formats/<name>.json`` (read once)."""
-    resource = resources.files(_CORE_PACKAGE) / "formats" / f"{name}.json"
+    """The bundled layout ``core/keypoints/formats/<name>.json`` (read once)."""
+    resource = resources.files(_PACKAGE) / "formats" / f"{name}.json"
     return _parse(jsonio.loads(resource.read_text(encoding="utf-8"), f"formats/{name}.json"),
                   f"formats/{name}.json")
 
 
 @lru_cache(maxsize=1)
 def layout_names() -> tuple[str, ...]:
-    folder = resources.files(_CORE_PACKAGE) / "formats"
+    folder = resources.files(_PACKAGE) / "formats"
     return tuple(sorted(p.name[:-5] for p in folder.iterdir() if p.name.endswith(".json")))
 
 
@@ -106,7 +106,7 @@ def joint_map(layout: Layout, model: Model) -> dict[str, str]:
         if model.name not in layout.maps:
             raise InputError(f"{layout.title} keypoints have no map onto model '{model.name}' "
                              f"(maps: {', '.join(sorted(layout.maps))}); add one to "
-                             f"core/formats/{layout.name}.json or use one of those models")
+                             f"core/keypoints/formats/{layout.name}.json or use one of those models")
         return dict(layout.maps[model.name])
     matched = {j: j for j in model.observed if j in layout.keypoints}
     if not matched:

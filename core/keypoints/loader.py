@@ -9,12 +9,12 @@ from typing import Any, Sequence
 from .. import jsonio
 from ..errors import InputError, PhotoPoseError
 from ..model import Model
-from . import assemble, coco, files, mediapipe, numbers, openpose, plain_csv
+from . import assemble, coco, files, mediapipe, checks, openpose, plain_csv
 from .detect import ALL_EXTENSIONS, EXTENSIONS, identify, sniff, unknown
 from .layouts import Layout, layout, model_layout, resolve_model
 from .people import PERSON_MODES
 from .raw import FileResult, Notes
-from .series import KeypointSeries
+from .container import KeypointSeries
 
 FORMATS: tuple[str, ...] = ("openpose", "coco", "mediapipe", "csv")
 ON_ERROR = ("stop", "skip")
@@ -26,7 +26,7 @@ PathLike = str | os.PathLike
 
 def _format_argument(value: Any) -> str:
     if value != "auto" and value not in FORMATS:
-        raise InputError(f"unknown keypoint format {numbers.describe(value)}; known: auto, {', '.join(FORMATS)}")
+        raise InputError(f"unknown keypoint format {checks.describe(value)}; known: auto, {', '.join(FORMATS)}")
     return value
 
 
@@ -42,12 +42,12 @@ def _person_argument(value: Any) -> int | str:
         if index >= 0:
             return index
     raise InputError(f"person must be a person index (0, 1, ...), 'largest' or 'confident'; "
-                     f"got {numbers.describe(value)}")
+                     f"got {checks.describe(value)}")
 
 
 def _on_error_argument(value: Any) -> bool:
     if value not in ON_ERROR:
-        raise InputError(f"on_error must be 'stop' or 'skip', got {numbers.describe(value)}")
+        raise InputError(f"on_error must be 'stop' or 'skip', got {checks.describe(value)}")
     return value == "skip"
 
 
@@ -177,7 +177,7 @@ def load(path: PathLike | Sequence[PathLike], format: str = "auto", model: Model
     person_choice = _person_argument(person)
     skip = _on_error_argument(on_error)
     threshold = None if min_confidence is None else jsonio.finite_number(min_confidence, "min_confidence")
-    size = numbers.image_size_argument(image_size)
+    size = checks.image_size_argument(image_size)
     target = resolve_model(model, plain_csv.DEFAULT_MODEL) if model is not None or fmt == "csv" else None
     notes = Notes()
     from_directory = isinstance(path, (str, os.PathLike)) and os.path.isdir(path)

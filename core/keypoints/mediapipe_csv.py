@@ -16,8 +16,8 @@ import math
 import re
 
 from ..errors import InputError
-from . import csvtable, numbers
-from .mediapipe import COUNT, LAYOUT, landmark_names, pixel_size, to_pixels
+from . import csvtable, checks
+from .mediapipe_landmarks import COUNT, LAYOUT, landmark_names, pixel_size, to_pixels
 from .raw import FileResult, RawFrame
 
 _WIDE = re.compile(r"^(x|y|z|v|visibility)_?([0-9]{1,2})$")
@@ -56,7 +56,7 @@ def _person_number(table: csvtable.Table, cells: list[str], where: str) -> int:
     text = csvtable.cell(cells, table.column("person")).strip()
     if not text:
         return 0
-    number = numbers.text_integer(text, f"{where}: person")
+    number = checks.text_integer(text, f"{where}: person")
     if number < 0:
         raise InputError(f"{where}: person {number} is negative")
     return number
@@ -69,7 +69,7 @@ def _landmark(text: str, where: str) -> int:
         return names.index(text)
     if text.isascii() and text.isdigit() and int(text) < COUNT:
         return int(text)
-    raise InputError(f"{where}: landmark {numbers.describe(text)} is neither 0-{COUNT - 1} nor a MediaPipe "
+    raise InputError(f"{where}: landmark {checks.describe(text)} is neither 0-{COUNT - 1} nor a MediaPipe "
                      f"landmark name ({', '.join(names)})")
 
 
@@ -89,7 +89,7 @@ def _long(table: csvtable.Table, argument: tuple[int, int] | None) -> FileResult
     seen: dict[tuple[int, int, int], int] = {}
     for line, cells in table.rows:
         where = f"{table.path}:{line}"
-        frame = numbers.text_frame_number(csvtable.cell(cells, frame_col), f"{where}: frame")
+        frame = checks.text_frame_number(csvtable.cell(cells, frame_col), f"{where}: frame")
         person = _person_number(table, cells, where)
         k = _landmark(csvtable.cell(cells, landmark_col), where)
         if (frame, person, k) in seen:
@@ -97,9 +97,9 @@ def _long(table: csvtable.Table, argument: tuple[int, int] | None) -> FileResult
                              f"is already given on line {seen[frame, person, k]}")
         seen[frame, person, k] = line
         values = frames.person(frame, person, line, csvtable.row_size(table, line, cells, size_cols))
-        _store(values, k, numbers.text_number(csvtable.cell(cells, x_col), f"{where}: x"),
-               numbers.text_number(csvtable.cell(cells, y_col), f"{where}: y"),
-               numbers.text_number(csvtable.cell(cells, vis_col), f"{where}: visibility"),
+        _store(values, k, checks.text_number(csvtable.cell(cells, x_col), f"{where}: x"),
+               checks.text_number(csvtable.cell(cells, y_col), f"{where}: y"),
+               checks.text_number(csvtable.cell(cells, vis_col), f"{where}: visibility"),
                frames.pixels(frame), where)
     return frames.result()
 
@@ -125,7 +125,7 @@ def _wide(table: csvtable.Table, argument: tuple[int, int] | None) -> FileResult
     seen: dict[tuple[int, int], int] = {}
     for line, cells in table.rows:
         where = f"{table.path}:{line}"
-        frame = numbers.text_frame_number(csvtable.cell(cells, frame_col), f"{where}: frame")
+        frame = checks.text_frame_number(csvtable.cell(cells, frame_col), f"{where}: frame")
         person = _person_number(table, cells, where)
         if (frame, person) in seen:
             raise InputError(f"{where}: frame {frame} person {person} is already given on line "
@@ -134,7 +134,7 @@ def _wide(table: csvtable.Table, argument: tuple[int, int] | None) -> FileResult
         values = frames.person(frame, person, line, csvtable.row_size(table, line, cells, size_cols))
         size = frames.pixels(frame)
         for k in range(COUNT):
-            x, y, v = (numbers.text_number(csvtable.cell(cells, columns[a][k]), f"{where}: {a}{k}")
+            x, y, v = (checks.text_number(csvtable.cell(cells, columns[a][k]), f"{where}: {a}{k}")
                        for a in "xyv")
             _store(values, k, x, y, v, size, where)
     return frames.result()

@@ -17,8 +17,8 @@ from typing import Any
 
 from .. import jsonio
 from ..errors import InputError
-from . import numbers
-from .mediapipe import COUNT, LAYOUT, landmark_names, pixel_size, to_pixels
+from . import checks
+from .mediapipe_landmarks import COUNT, LAYOUT, landmark_names, pixel_size, to_pixels
 from .csvtable import SIZE_COLUMNS
 from .raw import FileResult, RawFrame
 
@@ -28,7 +28,7 @@ _LANDMARK_KEYS = ("landmarks", "pose_landmarks")
 def _own_size(obj: dict, where: str) -> tuple[int, int] | None:
     for width, height in SIZE_COLUMNS:
         if width in obj or height in obj:
-            return numbers.image_size(obj.get(width), obj.get(height), where)
+            return checks.image_size(obj.get(width), obj.get(height), where)
     return None
 
 
@@ -41,7 +41,7 @@ def _people(value: Any, where: str) -> list[Any]:
     if isinstance(value, dict) and "landmark" in value:
         return [value["landmark"]]
     if not isinstance(value, list):
-        raise InputError(f"{where}: landmarks must be a list, got {numbers.describe(value)}")
+        raise InputError(f"{where}: landmarks must be a list, got {checks.describe(value)}")
     if value and _is_landmark(value[0]):
         return [value]
     return [p["landmark"] if isinstance(p, dict) and "landmark" in p else p for p in value]
@@ -49,17 +49,17 @@ def _people(value: Any, where: str) -> list[Any]:
 
 def _person(landmarks: Any, where: str, size: tuple[int, int]) -> list[float]:
     if not isinstance(landmarks, list) or len(landmarks) != COUNT:
-        raise InputError(f"{where}: expected a list of {COUNT} landmarks, got {numbers.describe(landmarks)}")
+        raise InputError(f"{where}: expected a list of {COUNT} landmarks, got {checks.describe(landmarks)}")
     names = landmark_names()
     out: list[float] = []
     for k, landmark in enumerate(landmarks):
         what = f"{where}: landmark '{names[k]}'"
         if not isinstance(landmark, dict):
-            raise InputError(f"{what}: expected an object with x, y, visibility, got {numbers.describe(landmark)}")
-        x = numbers.number(landmark.get("x"), f"{what} x")
-        y = numbers.number(landmark.get("y"), f"{what} y")
+            raise InputError(f"{what}: expected an object with x, y, visibility, got {checks.describe(landmark)}")
+        x = checks.number(landmark.get("x"), f"{what} x")
+        y = checks.number(landmark.get("y"), f"{what} y")
         visibility = landmark.get("visibility")
-        confidence = 1.0 if visibility is None else numbers.number(visibility, f"{what} visibility")
+        confidence = 1.0 if visibility is None else checks.number(visibility, f"{what} visibility")
         out.extend(to_pixels(x, y, size, what))
         out.append(confidence)
     return out
@@ -70,14 +70,14 @@ def _frame(entry: Any, where: str, path: str, default: int, file_size: tuple[int
     frame, size, value = default, file_size, entry
     if isinstance(entry, dict):
         if "frame" in entry:
-            frame = numbers.frame_number(entry["frame"], f"{where}: 'frame'")
+            frame = checks.frame_number(entry["frame"], f"{where}: 'frame'")
         size = _own_size(entry, where) or file_size
         keys = [k for k in _LANDMARK_KEYS if k in entry]
         if not keys:
             raise InputError(f"{where}: a frame object needs 'landmarks' or 'pose_landmarks'")
         value = entry[keys[0]]
     elif not isinstance(entry, list):
-        raise InputError(f"{where}: a frame must be a list of landmarks or an object, got {numbers.describe(entry)}")
+        raise InputError(f"{where}: a frame must be a list of landmarks or an object, got {checks.describe(entry)}")
     pixels = pixel_size(size, argument, path)
     people = [_person(p, f"{where}: person {k}", pixels) for k, p in enumerate(_people(value, where))]
     return RawFrame(frame, path, where, people, size)

@@ -13,7 +13,7 @@ from typing import Any
 
 from .. import jsonio
 from ..errors import InputError
-from . import numbers
+from . import checks
 from .layouts import layout
 from .raw import FileResult, RawFrame
 
@@ -46,7 +46,7 @@ def read(path: str, doc: Any, frame: int) -> FileResult:
             raise InputError(f"{where}: {layout(name).title} keypoints ({len(values)} numbers) but "
                              f"person 0 has {layout(found).title}; one layout per file")
         found = name
-        numbers.check_triples(values, where, layout(name).keypoints)
+        checks.check_triples(values, where, layout(name).keypoints)
         people.append(values)
     return FileResult(path, found, [RawFrame(frame, path, path, people)], zeros_missing=True,
                       used_name_frame=True)

@@ -12,7 +12,7 @@ import math
 
 from ..errors import InputError
 from ..model import Model
-from . import csvtable, numbers
+from . import csvtable, checks
 from .layouts import model_layout
 from .raw import FileResult, RawFrame
 
@@ -28,7 +28,7 @@ def _joint(model: Model, text: str, where: str) -> int:
     try:
         return model.observed.index(name)
     except ValueError:
-        raise InputError(f"{where}: model '{model.name}' has no joint {numbers.describe(name)} "
+        raise InputError(f"{where}: model '{model.name}' has no joint {checks.describe(name)} "
                          f"(known: {', '.join(model.observed)})") from None
 
 
@@ -42,15 +42,15 @@ def read(path: str, model: Model) -> FileResult:
     first_line: dict[tuple[int, int], int] = {}
     for line, cells in table.rows:
         where = f"{path}:{line}"
-        frame = numbers.text_frame_number(csvtable.cell(cells, frame_col), f"{where}: frame")
+        frame = checks.text_frame_number(csvtable.cell(cells, frame_col), f"{where}: frame")
         joint = _joint(model, csvtable.cell(cells, joint_col), where)
         if (frame, joint) in first_line:
             raise InputError(f"{where}: joint '{model.observed[joint]}' of frame {frame} is already "
                              f"given on line {first_line[frame, joint]}")
         first_line[frame, joint] = line
-        u = numbers.text_number(csvtable.cell(cells, u_col), f"{where}: u")
-        v = numbers.text_number(csvtable.cell(cells, v_col), f"{where}: v")
-        confidence = numbers.text_number(csvtable.cell(cells, conf_col), f"{where}: confidence")
+        u = checks.text_number(csvtable.cell(cells, u_col), f"{where}: u")
+        v = checks.text_number(csvtable.cell(cells, v_col), f"{where}: v")
+        confidence = checks.text_number(csvtable.cell(cells, conf_col), f"{where}: confidence")
         if frame not in frames:
             frames[frame] = RawFrame(frame, where, where, [[math.nan] * (3 * count)])
         if u is None or v is None:

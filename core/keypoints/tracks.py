@@ -10,10 +10,10 @@ import numpy as np
 
 from ..errors import InputError
 from ..model import Model
-from . import assemble, numbers
+from . import assemble, checks
 from .layouts import resolve_model
 from .raw import Notes
-from .series import KeypointSeries
+from .container import KeypointSeries
 
 SOURCE = "tracks"
 
@@ -22,8 +22,8 @@ def _point(value: Any, what: str) -> tuple[float, float] | None:
     if value is None:
         return None
     if isinstance(value, (str, bytes)) or not hasattr(value, "__len__") or len(value) != 2:
-        raise InputError(f"{what} must be (u, v) pixels or None, got {numbers.describe(value)}")
-    return numbers.number(_plain(value[0]), f"{what} u"), numbers.number(_plain(value[1]), f"{what} v")
+        raise InputError(f"{what} must be (u, v) pixels or None, got {checks.describe(value)}")
+    return checks.number(_plain(value[0]), f"{what} u"), checks.number(_plain(value[1]), f"{what} v")
 
 
 def _plain(value: Any) -> Any:
@@ -42,14 +42,14 @@ def _known_tracks(model: Model, tracks: Mapping[Any, Any], notes: Notes) -> dict
         if name not in model.observed:
             why = (f"the midpoint of {' and '.join(model.midpoints[name])}, computed" if name in model.midpoints
                    else "not a joint of the model")
-            notes.add("unknown tracks", f"track {numbers.describe(name)} ignored: {why} (model '{model.name}')")
+            notes.add("unknown tracks", f"track {checks.describe(name)} ignored: {why} (model '{model.name}')")
             continue
         if not isinstance(track, Mapping):
-            raise InputError(f"track '{name}' must map frame numbers to (u, v), got {numbers.describe(track)}")
+            raise InputError(f"track '{name}' must map frame numbers to (u, v), got {checks.describe(track)}")
         known[name] = track
     if not known:
         raise InputError(f"no track names a joint of model '{model.name}' "
-                         f"(given: {', '.join(numbers.describe(n) for n in list(tracks)[:10]) or 'none'}; "
+                         f"(given: {', '.join(checks.describe(n) for n in list(tracks)[:10]) or 'none'}; "
                          f"joints: {', '.join(model.observed)})")
     return known
 
@@ -63,16 +63,16 @@ def from_tracks(model: Model | str | os.PathLike, tracks: Mapping[str, Mapping[i
     are made missing (warned).  No known joint at all: InputError.
     """
     target = resolve_model(model, "taylor_human")
-    size = numbers.image_size_argument(image_size)
+    size = checks.image_size_argument(image_size)
     if not isinstance(tracks, Mapping):
-        raise InputError(f"tracks must map joint names to {{frame: (u, v)}}, got {numbers.describe(tracks)}")
+        raise InputError(f"tracks must map joint names to {{frame: (u, v)}}, got {checks.describe(tracks)}")
     notes = Notes()
     known = _known_tracks(target, tracks, notes)
     points: dict[int, dict[int, tuple[float, float]]] = {}
     for name, track in known.items():
         j = target.observed.index(name)
         for frame, value in track.items():
-            number = numbers.frame_number(frame, f"track '{name}': frame")
+            number = checks.frame_number(frame, f"track '{name}': frame")
             point = _point(value, f"track '{name}' frame {number}")
             row = points.setdefault(number, {})
             if point is not None:

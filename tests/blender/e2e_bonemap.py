@@ -18,7 +18,8 @@ import math
 import os
 import sys
 
-sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
+sys.path[:0] = [os.path.dirname(os.path.abspath(__file__)),  # the scripts beside this one
+                os.path.join(os.path.dirname(os.path.abspath(__file__)), os.pardir, os.pardir, "bench")]  # harness
 import harness  # noqa: E402
 
 zip_path, work, sample, walk = harness.args()[:4]
@@ -34,7 +35,7 @@ state = harness.submodule("bridge.state")
 rig_io = harness.submodule("bridge.rig")
 bonemap_io = harness.submodule("bridge.bonemap")
 core_model = harness.submodule("core.model")
-core_series = harness.submodule("core.series")
+core_series = harness.submodule("core.series.sequence")
 keypoints = harness.submodule("core.keypoints")
 series_io = harness.submodule("bridge.series")
 cli = harness.submodule("cli")
@@ -232,7 +233,7 @@ for key, rig, source in (("mixamo", mixamo, preset), ("rigify_generated", rigify
         if source == "auto":
             bone_map = bonemap_io.detect(rig, model).map
         else:
-            bone_map = harness.submodule("core.bonemap").load(source, model)
+            bone_map = harness.submodule("core.rigging.bonemap").load(source, model)
         lengths, height = bonemap_io.rig_lengths(rig, model, bone_map)
         m = model.with_lengths(lengths)
         loaded = keypoints.load(walk, model=m, min_confidence=0.1)

@@ -15,7 +15,7 @@ import runpy
 import sys
 
 HERE = os.path.dirname(os.path.abspath(__file__))
-sys.path.insert(0, HERE)
+sys.path[:0] = [HERE, os.path.join(HERE, os.pardir, os.pardir, "bench")]  # harness
 import harness  # noqa: E402
 
 repo = harness.args()[0]

@@ -20,6 +20,8 @@ import json
 import os
 import sys
 
+sys.path[:0] = [os.path.dirname(os.path.abspath(__file__)),  # the scripts beside this one
+                os.path.join(os.path.dirname(os.path.abspath(__file__)), os.pardir, os.pardir, "bench")]  # harness
 from harness import args, install, isolate, submodule
 
 zip_path, user_dir, sample_dir, out_dir = (os.path.abspath(a) for a in args()[:4])
@@ -35,10 +37,11 @@ anim = submodule("bridge.anim")
 series_io = submodule("bridge.series")
 state = submodule("bridge.state")
 core_model = submodule("core.model")
-core_series = submodule("core.series")
+core_series = submodule("core.series.sequence")
 keypoints = submodule("core.keypoints")
-evaluate = submodule("core.evaluate")
-posing = submodule("core.posing")
+sys.path.insert(0, os.path.join(os.path.dirname(os.path.abspath(__file__)), os.pardir, os.pardir))
+from bench import bvh as bvh_io, evaluate  # noqa: E402  (the repository's evaluation code: not in the zip)
+posing = submodule("core.rigging.posing")
 model = core_model.load_model("taylor_human")
 truth = json.load(open(os.path.join(sample_dir, "truth.json")))
 files = sorted(glob.glob(os.path.join(sample_dir, "*_keypoints.json")))
@@ -84,7 +87,6 @@ report["key_frames"] = [min(min(v) for v in keys.values()), max(max(v) for v in 
 report["fps"] = bpy.context.scene.render.fps
 
 # the exported BVH says what the rig does: hip angles (rotation- and scale-free) at a few frames
-bvh_io = submodule("core.bvh")
 motion = bvh_io.read_bvh(bvh)
 
 

@@ -11,7 +11,8 @@ import json
 import os
 import sys
 
-sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
+sys.path[:0] = [os.path.dirname(os.path.abspath(__file__)),  # the scripts beside this one
+                os.path.join(os.path.dirname(os.path.abspath(__file__)), os.pardir, os.pardir, "bench")]  # harness
 import harness  # noqa: E402
 
 zip_path, work, sample = harness.args()[:3]
@@ -23,7 +24,7 @@ from bpy_extras.object_utils import world_to_camera_view  # noqa: E402
 
 out: dict = {"blender": bpy.app.version_string, "install": harness.install(zip_path, os.path.join(work, "user"))}
 core_model = harness.submodule("core.model")
-core_rec = harness.submodule("core.reconstruct")
+core_rec = harness.submodule("core.solve.reconstruct")
 scene = bpy.context.scene
 settings = scene.photo_pose
 

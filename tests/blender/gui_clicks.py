@@ -24,7 +24,8 @@ import sys
 import time
 import traceback
 
-sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
+sys.path[:0] = [os.path.dirname(os.path.abspath(__file__)),  # the scripts beside this one
+                os.path.join(os.path.dirname(os.path.abspath(__file__)), os.pardir, os.pardir, "bench")]  # harness
 import gui_ipc  # noqa: E402
 import gui_locate  # noqa: E402
 import harness  # noqa: E402

@@ -10,7 +10,8 @@ import json
 import os
 import sys
 
-sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
+sys.path[:0] = [os.path.dirname(os.path.abspath(__file__)),  # the scripts beside this one
+                os.path.join(os.path.dirname(os.path.abspath(__file__)), os.pardir, os.pardir, "bench")]  # harness
 import harness  # noqa: E402
 
 zip_path, user_dir, input_path = harness.args()[:3]
@@ -37,7 +38,7 @@ report["enabled"] = list(addon_utils.check(MODULE))
 import importlib  # noqa: E402
 
 core = importlib.import_module(MODULE + ".core")
-reconstruct = importlib.import_module(MODULE + ".core.reconstruct")
+reconstruct = importlib.import_module(MODULE + ".core.solve.reconstruct")
 doc = json.load(open(input_path))
 model = core.load_model(doc["model"])
 result = reconstruct.reconstruct(model, reconstruct.parse_points(model, doc["points"]),

@@ -26,10 +26,11 @@ from typing import Any, Iterator, Mapping
 import numpy as np
 
 from .dynprog import viterbi
-from .errors import InferenceError, InputError, ScaleError
-from .model import Model
-from .prior import CONTINUITY_WEIGHT
-from . import occlusion, ranking, solver
+from ..errors import InferenceError, InputError, ScaleError
+from ..model import Model
+from ..rank.prior import CONTINUITY_WEIGHT
+from ..solve import occlusion, solver
+from ..rank import ranking
 
 #: Named policies for the per-frame scale ``s``.
 SCALE_POLICIES = ("min", "constant", "smoothed")
@@ -109,7 +110,7 @@ def scales(model: Model, plane: np.ndarray, frames: np.ndarray, policy: Any = "m
         padded = np.pad(envelope, half, mode="edge")
         s = np.maximum(np.lib.stride_tricks.sliding_window_view(padded, 2 * half + 1).mean(-1), low)
     elif isinstance(policy, tuple) and len(policy) == 2 and policy[0] == "height":
-        from .reconstruct import scale_from_height
+        from ..solve.reconstruct import scale_from_height
         s = np.full(count, scale_from_height(model, policy[1]))
     elif isinstance(policy, (int, float, np.floating)) and not isinstance(policy, bool):
         s = solver.as_scale(policy, count)

@@ -12,8 +12,8 @@ from __future__ import annotations
 
 import numpy as np
 
-from .errors import InputError
-from .model import Model
+from ..errors import InputError
+from ..model import Model
 
 
 def estimate(model: Model, pixels: np.ndarray, percentile: float = 95.0, aspect: float = 1.0) -> dict[str, float]:

@@ -2,7 +2,7 @@
 
 Run::
 
-    python -m core.mocap_bench --bvh /work/shared/data/mocap/cmu_131_01.bvh
+    python3 -m bench nearends --bvh /work/shared/data/mocap/cmu_131_01.bvh
 
 Protocol
 --------
@@ -56,10 +56,13 @@ from typing import Any, Sequence
 
 import numpy as np
 
-from . import evaluate, jsonio, ranking, solver
+from . import evaluate
+from core import jsonio
+from core.rank import ranking
+from core.solve import solver
 from .bvh import Motion, read_bvh
-from .model import Model, load_model
-from .prior import penalty
+from core.model import Model, load_model
+from core.rank.prior import penalty
 
 #: taylor_human joint <- CMU BVH joint.
 JOINT_MAP = {
@@ -337,7 +340,7 @@ def format_report(result: dict[str, Any]) -> str:
 
 def main(argv: Sequence[str] | None = None) -> int:
     """Command line: run the benchmark, print the tables (or JSON) and the exact command."""
-    parser = argparse.ArgumentParser(prog="python -m core.mocap_bench", description=__doc__.splitlines()[0])
+    parser = argparse.ArgumentParser(prog="python3 -m bench nearends", description=__doc__.splitlines()[0])
     parser.add_argument("--bvh", required=True, help="BVH clip (CMU, metres, Y up)")
     parser.add_argument("--cameras", type=int, default=5, help="random cameras per frame (default 5)")
     parser.add_argument("--seed", type=int, default=0)
@@ -349,7 +352,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         parser.error("--cameras and --step must be >= 1 and --noise >= 0")
     start = time.perf_counter()
     result = run(args.bvh, cameras=args.cameras, seed=args.seed, noise_px=args.noise, frames_step=args.step)
-    command = (f"python -m core.mocap_bench --bvh {shlex.quote(args.bvh)} --cameras {args.cameras} "
+    command = (f"python3 -m bench nearends --bvh {shlex.quote(args.bvh)} --cameras {args.cameras} "
                f"--seed {args.seed} --noise {args.noise:g} --step {args.step}")
     result["command"] = command
     result["seconds"] = time.perf_counter() - start

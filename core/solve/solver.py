@@ -22,9 +22,9 @@ from typing import Any, Mapping, Sequence
 
 import numpy as np
 
-from . import jsonio
-from .errors import InputError, ScaleError
-from .model import Model
+from .. import jsonio
+from ..errors import InputError, ScaleError
+from ..model import Model
 
 #: Relative slack under which ``l^2 - d^2/s^2`` counts as zero, not negative.
 ROUNDING = 1e-9
@@ -249,23 +249,3 @@ def reproject(model: Model, joints: np.ndarray, s: np.ndarray | float, aspect: f
     u = s * joints[..., :n, 0] / aspect
     v = -s * joints[..., :n, 1]
     return np.stack([u, v], axis=-1)
-
-
-def loop_solve(model: Model, pixels: np.ndarray, s: np.ndarray, near: np.ndarray,
-               aspect: float = 1.0) -> np.ndarray:
-    """A straightforward per-frame, per-segment Python loop (the benchmark's baseline).
-
-    Same results as :func:`solve` on fully observed frames.
-    """
-    out = np.empty((len(pixels), len(model.joints), 3))
-    for f in range(len(pixels)):
-        plane = image_plane(model, pixels[f:f + 1], aspect)[0]
-        dz = []
-        for k, seg in enumerate(model.tree):
-            du, dv = plane[model.seg_b[k]] - plane[model.seg_a[k]]
-            step = max(seg.length ** 2 - (du * du + dv * dv) / s[f] ** 2, 0.0) ** 0.5
-            dz.append(step if near[f, k] else -step)
-        z = model.depth_matrix @ np.array(dz)
-        for j in range(len(model.joints)):
-            out[f, j] = (plane[j, 0] / s[f], plane[j, 1] / s[f], z[j])
-    return out

@@ -6,9 +6,9 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .errors import InputError
-from .model import Model
-from .ranking import combination_poses, combinations
+from ..errors import InputError
+from ..model import Model
+from ..rank.ranking import combination_poses, combinations
 from .solver import s_min as frame_s_min
 
 #: Default upper end of the family, as a multiple of ``s_min``.

@@ -7,7 +7,7 @@ import operator
 from typing import Any, Sequence
 
 from ..errors import InputError
-from ..solver import MAX_COORDINATE
+from ..solve.solver import MAX_COORDINATE
 
 INT64_MAX = 2 ** 63 - 1
 _NUMBER_TYPES = frozenset((int, float))

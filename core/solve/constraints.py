@@ -19,10 +19,10 @@ from typing import Any, Mapping, Sequence
 
 import numpy as np
 
-from .errors import ConstraintError, InputError
-from .jsonio import finite_number
+from ..errors import ConstraintError, InputError
+from ..jsonio import finite_number
 from .family import scale_range
-from .model import Model
+from ..model import Model
 from .search1d import minima
 from .solver import s_min as frame_s_min, squared_extents
 

@@ -2,7 +2,7 @@
 
 Run::
 
-    python -m core seriesbench --bvh /work/shared/data/mocap/cmu_131_01.bvh
+    python3 -m bench seriesbench --bvh /work/shared/data/mocap/cmu_131_01.bvh
 
 Protocol: the skeleton and truth of :mod:`core.mocap_bench` (``taylor_human`` on the
 CMU joints, the subject's own lengths), but each *sequence* is one fixed camera
@@ -26,9 +26,9 @@ import numpy as np
 
 from . import evaluate
 from .bvh import read_bvh
-from .mocap_bench import DISTANCE_M, ELEVATION_DEG, FIGURE_PX, IMAGE_PX, look_at, measured_lengths, model_joints
-from .model import load_model
-from .series import reconstruct_series
+from .nearends import (DISTANCE_M, ELEVATION_DEG, FIGURE_PX, IMAGE_PX, look_at, measured_lengths, model_joints)
+from core.model import load_model
+from core.series.sequence import reconstruct_series
 
 
 def run(bvh_path: str, cameras: int = 6, seed: int = 0, noise_px: float = 2.0, frames_step: int = 2) -> dict[str, Any]:
@@ -71,7 +71,7 @@ def run(bvh_path: str, cameras: int = 6, seed: int = 0, noise_px: float = 2.0, f
 
 
 def main(argv: Sequence[str] | None = None) -> int:
-    parser = argparse.ArgumentParser(prog="python -m core seriesbench", description=__doc__.split("\n")[0])
+    parser = argparse.ArgumentParser(prog="python3 -m bench seriesbench", description=__doc__.split("\n")[0])
     parser.add_argument("--bvh", required=True)
     parser.add_argument("--cameras", type=int, default=6)
     parser.add_argument("--seed", type=int, default=0)

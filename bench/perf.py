@@ -1,4 +1,4 @@
-"""Performance figures for the core (``python3 -m core bench``).  Prints; never asserts."""
+"""Performance figures for the core (``python3 -m bench perf``).  Prints; never asserts."""
 
 from __future__ import annotations
 
@@ -6,10 +6,31 @@ import time
 
 import numpy as np
 
-from .constraints import Constraint, search
-from .model import load_model
-from .ranking import best_per_frame, rank
-from . import solver
+from core.solve.constraints import Constraint, search
+from core.model import load_model
+from core.rank.ranking import best_per_frame, rank
+from core.model import Model
+from core.solve import solver
+
+
+def loop_solve(model: Model, pixels: np.ndarray, s: np.ndarray, near: np.ndarray,
+               aspect: float = 1.0) -> np.ndarray:
+    """A straightforward per-frame, per-segment Python loop (the benchmark's baseline).
+
+    Same results as :func:`solve` on fully observed frames.
+    """
+    out = np.empty((len(pixels), len(model.joints), 3))
+    for f in range(len(pixels)):
+        plane = solver.image_plane(model, pixels[f:f + 1], aspect)[0]
+        dz = []
+        for k, seg in enumerate(model.tree):
+            du, dv = plane[model.seg_b[k]] - plane[model.seg_a[k]]
+            step = max(seg.length ** 2 - (du * du + dv * dv) / s[f] ** 2, 0.0) ** 0.5
+            dz.append(step if near[f, k] else -step)
+        z = model.depth_matrix @ np.array(dz)
+        for j in range(len(model.joints)):
+            out[f, j] = (plane[j, 0] / s[f], plane[j, 1] / s[f], z[j])
+    return out
 
 
 def _random_frames(model, frames: int, rng: np.random.Generator) -> np.ndarray:
@@ -32,7 +53,7 @@ def run(frames: int = 10_000, seed: int = 0) -> str:
     model = load_model("taylor_human")
     pixels = _random_frames(model, frames, rng)
     near = rng.random((frames, len(model.tree))) < 0.5
-    lines = [f"python3 -m core bench --frames {frames}", ""]
+    lines = [f"python3 -m bench perf --frames {frames}", ""]
 
     def vectorized():
         plane = solver.image_plane(model, pixels)
@@ -40,7 +61,7 @@ def run(frames: int = 10_000, seed: int = 0) -> str:
         return solver.solve(model, plane, s, near), s
 
     t_vec, (poses, s) = _timed(vectorized, repeat=5)
-    t_loop, looped = _timed(lambda: solver.loop_solve(model, pixels, s, near))
+    t_loop, looped = _timed(lambda: loop_solve(model, pixels, s, near))
     agree = float(np.abs(poses - looped).max())
     lines += [f"reconstruct {frames} frames x {len(model.observed)} joints:",
               f"  vectorized {t_vec * 1e3:9.2f} ms   per-frame Python loop {t_loop * 1e3:9.1f} ms   "
@@ -95,7 +116,7 @@ def bench_import(count: int = 10_000, seed: int = 0) -> str:
     """Time ``keypoints.load`` on ``count`` OpenPose BODY_25 files (1 person each) in a temp directory."""
     import tempfile
 
-    from . import keypoints
+    from core import keypoints
 
     rng = np.random.default_rng(seed)
     with tempfile.TemporaryDirectory(prefix="photo_pose_import_") as folder:
@@ -105,7 +126,7 @@ def bench_import(count: int = 10_000, seed: int = 0) -> str:
         t_load, series = _timed(lambda: keypoints.load(folder))
         t_taylor, _ = _timed(lambda: keypoints.load(folder, model="taylor_human", min_confidence=0.5))
     return "\n".join([
-        f"python3 -m core bench --import --files {count}", "",
+        f"python3 -m bench perf --import --files {count}", "",
         f"import {count} OpenPose BODY_25 JSON files (1 person each; writing them took {t_write:.2f} s):",
         f"  keypoints.load -> body25        {t_load:7.3f} s   {count / t_load:9.0f} files/s   "
         f"({len(series)} frames x {series.points.shape[1]} joints)",

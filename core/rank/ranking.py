@@ -11,10 +11,10 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .errors import InputError
-from .model import Model
+from ..errors import InputError
+from ..model import Model
 from .prior import frame_dependencies, term_dependencies, term_values
-from .solver import assemble, depth_magnitudes
+from ..solve.solver import assemble, depth_magnitudes
 
 #: Enumerating 2^S combinations beyond this many segments is refused.
 MAX_ENUMERATED = 16

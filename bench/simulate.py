@@ -30,11 +30,11 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .errors import ScaleError
+from core.errors import ScaleError
 from .evaluate import align_translation_scale, rms
-from .model import Model
-from .search1d import minima
-from . import perspective, solver
+from core.model import Model
+from core.solve.search1d import minima
+from core.solve import perspective, solver
 
 Z0_VALUES = (10, 20, 50, 100, 150)
 NOISE_VALUES = (0, 1, 2, 5, 10)

@@ -26,8 +26,8 @@ from typing import TYPE_CHECKING, Mapping, Sequence
 
 import numpy as np
 
-from .errors import InputError
-from .model import Model
+from ..errors import InputError
+from ..model import Model
 
 if TYPE_CHECKING:
     from .bonemap import BoneMap

@@ -33,9 +33,9 @@ from typing import Any, Mapping, Sequence
 
 import numpy as np
 
-from . import jsonio
-from .errors import InputError
-from .model import Model
+from .. import jsonio
+from ..errors import InputError
+from ..model import Model
 
 FORMAT = "photo_pose.bonemap"
 RIGMAP_PACKAGE = __package__ + ".rigmaps"

@@ -24,9 +24,9 @@ from functools import lru_cache
 
 import numpy as np
 
-from .errors import InferenceError
-from .model import Model
-from .prior import penalty, torso_frame
+from ..errors import InferenceError
+from ..model import Model
+from ..rank.prior import penalty, torso_frame
 from . import solver
 
 DEPTH_STEPS = 41

@@ -22,9 +22,10 @@ from functools import lru_cache
 
 import numpy as np
 
-from .errors import InputError, ModelError, ScaleError
-from .model import Model
-from . import jsonio, solver
+from ..errors import InputError, ModelError, ScaleError
+from ..model import Model
+from .. import jsonio
+from . import solver
 
 
 

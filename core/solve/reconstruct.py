@@ -7,9 +7,11 @@ from typing import Any, Mapping, Sequence
 
 import numpy as np
 
-from .errors import InputError
-from .model import Model
-from . import jsonio, occlusion, perspective, ranking, solver
+from ..errors import InputError
+from ..model import Model
+from .. import jsonio
+from . import occlusion, perspective, solver
+from ..rank import ranking
 
 
 @dataclass(frozen=True)

@@ -1,4 +1,8 @@
-"""Shared by the in-Blender scripts: isolate the user folders, install and enable the zip."""
+"""Shared by the in-Blender test scripts (``tests/blender``) and benchmarks (``tools/bench_*.py``):
+isolate the user folders, build, install and enable the extension, reach its modules.
+
+Runs inside Blender's Python (a bpy venv or a real binary); importable as ``bench.harness`` from the
+repository root, or as ``harness`` where a real-Blender test copies it beside the scripts."""
 
 from __future__ import annotations
 
@@ -62,7 +66,3 @@ def submodule(name: str):
     import importlib
 
     return importlib.import_module(f"{MODULE}.{name}")
-
-
-def here() -> None:
-    sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))

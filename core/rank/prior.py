@@ -15,8 +15,8 @@ from functools import lru_cache
 
 import numpy as np
 
-from .errors import ModelError
-from .model import TORSO_DIRECTIONS, Model
+from ..errors import ModelError
+from ..model import TORSO_DIRECTIONS, Model
 
 #: Weight of the closeness-to-previous-frame term, per unit of ``1 - cos``.
 CONTINUITY_WEIGHT = 2.0

@@ -1,254 +1,21 @@
-"""Skeleton models: named joints, segments with relative lengths, a kinematic tree.
+"""The model's JSON schema: parse and validate a model object, and write one back.
 
-A model has *observed* joints (the ones located in the photo), optional
-*midpoint* joints defined as the midpoint of two other joints (Taylor's spine
-runs between the midpoints of the shoulder and pelvic girdles), and segments
-between joints.  The non-closing segments, together with the midpoint
-definitions and the root, must determine every joint's depth exactly once: a
-kinematic tree.  Extra segments that close a loop must be declared
-``"closing": true``; the solver does not use them to build the pose but
-constraints can (the closed chain of the paper's Figure 10).
-
-Models load from and save to JSON; see ``presets/*.json`` for the format.
+Every problem raises :class:`~core.errors.ModelError` naming the model, the
+segment or joint and the key at fault.  The format is documented by example in
+``presets/*.json``.
 """
 
 from __future__ import annotations
 
-import os
-from dataclasses import dataclass, field
-from functools import lru_cache
-from importlib import resources
 from typing import Any, Mapping, Sequence
 
 import numpy as np
 
-from . import jsonio
-from .errors import ModelError, PhotoPoseError
-
-PRESET_PACKAGE = __package__ + ".presets"
-TORSO_DIRECTIONS = ("up", "down", "left", "right", "forward", "backward")
+from .. import jsonio
+from ..errors import ModelError
+from .parts import TORSO_DIRECTIONS, Hinge, Limit, Prior, Segment, Twist
 
 
-@dataclass(frozen=True)
-class Segment:
-    """A rigid segment between joints ``a`` and ``b`` of relative length ``length``."""
-
-    name: str
-    a: str
-    b: str
-    length: float
-    closing: bool = False
-
-
-@dataclass(frozen=True)
-class Hinge:
-    """A hinge joint: ``child`` bends away from ``parent`` only toward ``bend``.
-
-    ``bend`` is a torso direction for the pose where ``parent`` points along
-    ``rest`` (e.g. knee: thigh down, shin bends backward); it is carried along
-    with the parent segment by the minimal rotation from ``rest``.
-    """
-
-    parent: str
-    child: str
-    bend: str
-    rest: str = "down"
-    weight: float = 1.0
-    tolerance_deg: float = 0.0
-
-
-@dataclass(frozen=True)
-class Limit:
-    """``segment`` may lean toward a torso direction by at most ``max_deg``."""
-
-    segment: str
-    toward: str
-    max_deg: float
-    weight: float = 1.0
-
-
-@dataclass(frozen=True)
-class Twist:
-    """The lines of two segments, seen along the torso axis, differ by at most ``max_deg``."""
-
-    first: str
-    second: str
-    max_deg: float
-    weight: float = 1.0
-
-
-@dataclass(frozen=True)
-class Prior:
-    """Plausibility knowledge used to rank near-end choices and infer hidden joints."""
-
-    up: tuple[str, str]
-    left: tuple[tuple[str, str], ...]
-    hinges: tuple[Hinge, ...] = ()
-    limits: tuple[Limit, ...] = ()
-    twists: tuple[Twist, ...] = ()
-    rest: Mapping[str, str] = field(default_factory=dict)
-    #: Weight of the "camera above" view term: a segment's lower end is usually the farther one.
-    view: float = 0.0
-
-
-@dataclass(frozen=True, eq=False)
-class Model:
-    """A validated skeleton model.  Build with :meth:`from_dict` or :func:`load_model`."""
-
-    name: str
-    observed: tuple[str, ...]
-    midpoints: Mapping[str, tuple[str, str]]
-    segments: tuple[Segment, ...]
-    root: str
-    height: float | None = None
-    source: str = ""
-    description: str = ""
-    prior: Prior | None = None
-
-    # Derived arrays, filled in by __post_init__.
-    joints: tuple[str, ...] = field(init=False)
-    tree: tuple[Segment, ...] = field(init=False)
-    closing: tuple[Segment, ...] = field(init=False)
-    seg_a: np.ndarray = field(init=False, repr=False)
-    seg_b: np.ndarray = field(init=False, repr=False)
-    lengths: np.ndarray = field(init=False, repr=False)
-    image_matrix: np.ndarray = field(init=False, repr=False)
-    depth_matrix: np.ndarray = field(init=False, repr=False)
-    incidence: np.ndarray = field(init=False, repr=False)
-
-    def __post_init__(self) -> None:
-        joints = tuple(self.observed) + tuple(self.midpoints)
-        tree = tuple(s for s in self.segments if not s.closing)
-        index = {name: i for i, name in enumerate(joints)}
-        setter = object.__setattr__
-        setter(self, "joints", joints)
-        setter(self, "tree", tree)
-        setter(self, "closing", tuple(s for s in self.segments if s.closing))
-        setter(self, "seg_a", np.array([index[s.a] for s in tree], dtype=np.intp))
-        setter(self, "seg_b", np.array([index[s.b] for s in tree], dtype=np.intp))
-        setter(self, "lengths", np.array([s.length for s in tree], dtype=float))
-        setter(self, "image_matrix", _image_matrix(self.observed, self.midpoints))
-        setter(self, "depth_matrix", _depth_matrix(joints, self.midpoints, tree, self.root))
-        incidence = np.zeros((len(tree), len(joints)))
-        incidence[np.arange(len(tree)), self.seg_b] += 1.0
-        incidence[np.arange(len(tree)), self.seg_a] -= 1.0
-        setter(self, "incidence", incidence)  # (S, J): segment vectors b - a
-        for array in (self.seg_a, self.seg_b, self.lengths, self.image_matrix, self.depth_matrix,
-                      self.incidence):
-            array.flags.writeable = False
-
-    # ----------------------------------------------------------------- lookups
-    @property
-    def figure_height(self) -> float:
-        """The relative height, or the sum of the segment lengths for a model without one."""
-        return self.height if self.height is not None else float(sum(s.length for s in self.segments))
-
-    def joint_index(self, name: str) -> int:
-        try:
-            return self.joints.index(name)
-        except ValueError:
-            raise ModelError(f"model '{self.name}' has no joint '{name}'") from None
-
-    def segment(self, name: str) -> Segment:
-        for seg in self.segments:
-            if seg.name == name:
-                return seg
-        raise ModelError(f"model '{self.name}' has no segment '{name}'")
-
-    def tree_index(self, name: str) -> int:
-        for i, seg in enumerate(self.tree):
-            if seg.name == name:
-                return i
-        self.segment(name)  # raises for unknown names
-        raise ModelError(f"segment '{name}' closes a loop; it has no near end of its own")
-
-    def with_lengths(self, lengths: Mapping[str, float]) -> "Model":
-        """A copy with some segment lengths replaced (names checked)."""
-        data = self.to_dict()
-        known = {s["name"] for s in data["segments"]}
-        unknown = sorted(set(lengths) - known)
-        if unknown:
-            raise ModelError(f"model '{self.name}' has no segment {', '.join(map(repr, unknown))}")
-        for seg in data["segments"]:
-            if seg["name"] in lengths:
-                seg["length"] = lengths[seg["name"]]
-        return Model.from_dict(data, source=f"{self.name} (lengths changed)")
-
-    # --------------------------------------------------------------- JSON I/O
-    def to_dict(self) -> dict[str, Any]:
-        data: dict[str, Any] = {"name": self.name}
-        if self.description:
-            data["description"] = self.description
-        if self.source:
-            data["source"] = self.source
-        data["joints"] = list(self.observed)
-        if self.midpoints:
-            data["midpoints"] = {k: list(v) for k, v in self.midpoints.items()}
-        data["root"] = self.root
-        data["segments"] = []
-        for seg in self.segments:
-            item: dict[str, Any] = {"name": seg.name, "joints": [seg.a, seg.b], "length": seg.length}
-            if seg.closing:
-                item["closing"] = True
-            data["segments"].append(item)
-        if self.height is not None:
-            data["height"] = self.height
-        if self.prior is not None:
-            data["prior"] = _prior_to_dict(self.prior)
-        return data
-
-    @classmethod
-    def from_dict(cls, data: Any, source: str = "<model>") -> "Model":
-        return _parse_model(data, source)
-
-    def save(self, path: str | os.PathLike[str]) -> None:
-        with open(path, "w", encoding="utf-8") as handle:
-            handle.write(jsonio.dumps(self.to_dict()) + "\n")
-
-
-# ---------------------------------------------------------------- matrices
-def _image_matrix(observed: Sequence[str], midpoints: Mapping[str, tuple[str, str]]) -> np.ndarray:
-    """(J, n_observed) matrix taking observed image points to every joint's image point."""
-    n = len(observed)
-    rows: dict[str, np.ndarray] = {}
-    for i, name in enumerate(observed):
-        row = np.zeros(n)
-        row[i] = 1.0
-        rows[name] = row
-
-    def resolve(name: str) -> np.ndarray:
-        if name not in rows:
-            p, q = midpoints[name]
-            rows[name] = 0.5 * (resolve(p) + resolve(q))
-        return rows[name]
-
-    return np.array([rows[j] if j in rows else resolve(j) for j in list(observed) + list(midpoints)])
-
-
-def _depth_matrix(joints: Sequence[str], midpoints: Mapping[str, tuple[str, str]],
-                  tree: Sequence[Segment], root: str) -> np.ndarray:
-    """(J, S) matrix taking per-segment depth differences ``z_b - z_a`` to joint depths.
-
-    Rows of the square system: ``z_root = 0``, ``z_m = (z_p + z_q) / 2`` for each
-    midpoint, and ``z_b - z_a = dz`` for each tree segment.
-    """
-    index = {name: i for i, name in enumerate(joints)}
-    n = len(joints)
-    system = np.zeros((n, n))
-    system[0, index[root]] = 1.0
-    for k, (m, (p, q)) in enumerate(midpoints.items(), start=1):
-        system[k, index[m]] += 1.0
-        system[k, index[p]] -= 0.5
-        system[k, index[q]] -= 0.5
-    first = 1 + len(midpoints)
-    for k, seg in enumerate(tree):
-        system[first + k, index[seg.b]] += 1.0
-        system[first + k, index[seg.a]] -= 1.0
-    inverse = np.linalg.inv(system)
-    return np.ascontiguousarray(inverse[:, first:])
-
-
-# ---------------------------------------------------------------- validation
 def _name(value: Any, what: str, source: str) -> str:
     if not isinstance(value, str) or not value.strip():
         raise ModelError(f"{source}: {what} must be a non-empty string, got {value!r}")
@@ -261,7 +28,8 @@ def _pair(value: Any, what: str, source: str) -> tuple[str, str]:
     return _name(value[0], what, source), _name(value[1], what, source)
 
 
-def _parse_model(data: Any, source: str) -> Model:
+def parse_fields(data: Any, source: str) -> dict[str, Any]:
+    """Validate a model's JSON object; returns the keyword arguments of :class:`~.skeleton.Model`."""
     if not isinstance(data, dict):
         raise ModelError(f"{source}: a model must be a JSON object, got {type(data).__name__}")
     known_keys = {"name", "description", "source", "joints", "midpoints", "root", "segments",
@@ -337,9 +105,9 @@ def _parse_model(data: Any, source: str) -> Model:
 
     _check_topology(observed, midpoints, segments, root, where)
     prior = _parse_prior(data["prior"], everything, segments, where) if "prior" in data else None
-    return Model(name=name, observed=tuple(observed), midpoints=midpoints, segments=tuple(segments),
-                 root=root, height=height, source=str(data.get("source", "")),
-                 description=str(data.get("description", "")), prior=prior)
+    return dict(name=name, observed=tuple(observed), midpoints=midpoints, segments=tuple(segments),
+                root=root, height=height, source=str(data.get("source", "")),
+                description=str(data.get("description", "")), prior=prior)
 
 
 def _check_midpoint_cycles(midpoints: Mapping[str, tuple[str, str]], where: str) -> None:
@@ -484,7 +252,7 @@ def _parse_prior(raw: Any, joints: set[str], segments: Sequence[Segment], where:
     return Prior(up, left, tuple(hinges), tuple(limits), tuple(twists), rest, view_weight)
 
 
-def _prior_to_dict(prior: Prior) -> dict[str, Any]:
+def prior_to_dict(prior: Prior) -> dict[str, Any]:
     data: dict[str, Any] = {"torso": {"up": list(prior.up), "left": [list(p) for p in prior.left]}}
     if prior.hinges:
         data["hinges"] = [{"parent": h.parent, "child": h.child, "bend": h.bend, "rest": h.rest,
@@ -503,35 +271,25 @@ def _prior_to_dict(prior: Prior) -> dict[str, Any]:
     return data
 
 
-# ---------------------------------------------------------------- presets
-@lru_cache(maxsize=1)
-def _preset_tuple() -> tuple[str, ...]:
-    folder = resources.files(PRESET_PACKAGE)
-    return tuple(sorted(p.name[:-5] for p in folder.iterdir() if p.name.endswith(".json")))
-
-
-def preset_names() -> list[str]:
-    """Names of the bundled presets."""
-    return list(_preset_tuple())
-
-
-@lru_cache(maxsize=None)
-def _preset(name: str) -> Model:
-    """A bundled preset, parsed once (models are immutable)."""
-    resource = resources.files(PRESET_PACKAGE) / f"{name}.json"
-    return Model.from_dict(jsonio.loads(resource.read_text(encoding="utf-8"), f"preset {name}"), source=name)
-
-
-def load_model(name_or_path: str | os.PathLike[str]) -> Model:
-    """A bundled preset by name, or a model JSON file by path."""
-    text_name = os.fspath(name_or_path)
-    if text_name in preset_names():
-        return _preset(text_name)
-    if not os.path.exists(text_name):
-        raise ModelError(f"unknown model '{text_name}': not a preset ({', '.join(preset_names())}) "
-                         "and no such file")
-    return Model.from_dict(jsonio.load(text_name), source=text_name)
-
-
-__all__ = ["Segment", "Hinge", "Limit", "Twist", "Prior", "Model", "load_model", "preset_names",
-           "PhotoPoseError"]
+def to_dict(model: Any) -> dict[str, Any]:
+    """A model as its JSON object (the inverse of :func:`parse_fields`)."""
+    data: dict[str, Any] = {"name": model.name}
+    if model.description:
+        data["description"] = model.description
+    if model.source:
+        data["source"] = model.source
+    data["joints"] = list(model.observed)
+    if model.midpoints:
+        data["midpoints"] = {k: list(v) for k, v in model.midpoints.items()}
+    data["root"] = model.root
+    data["segments"] = []
+    for seg in model.segments:
+        item: dict[str, Any] = {"name": seg.name, "joints": [seg.a, seg.b], "length": seg.length}
+        if seg.closing:
+            item["closing"] = True
+        data["segments"].append(item)
+    if model.height is not None:
+        data["height"] = model.height
+    if model.prior is not None:
+        data["prior"] = prior_to_dict(model.prior)
+    return data

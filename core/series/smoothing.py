@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from .errors import InputError
+from ..errors import InputError
 
 
 def runs(frames: np.ndarray, max_gap: float | None = None) -> list[slice]:

@@ -1,0 +1,68 @@
+"""``python3 -m bench``: the benchmarks and evaluations (print; never assert).
+
+Sub-commands: ``perf`` (was ``python3 -m core bench``), ``table1``, ``nearends``, ``seriesbench``.
+Bad input prints one message on stderr and exits with status 2.
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from typing import Sequence
+
+from core.cli import EXIT_BAD_INPUT, Parser
+from core.errors import PhotoPoseError
+
+
+def _table1(args: argparse.Namespace) -> str:
+    from .simulate import __doc__ as protocol, format_table, table1
+
+    ortho = table1(args.trials, args.seed)
+    persp = table1(args.trials, args.seed, perspective_solver=True)
+    head = f"python3 -m bench table1 --trials {args.trials} --seed {args.seed}"
+    return "\n\n".join([head, (protocol or "").strip(),
+                        format_table(ortho, "Scaled orthographic solver (Taylor), mean RMS in units:"),
+                        format_table(persp, "Perspective solver with the true focal length, mean RMS in units:")])
+
+
+def _perf(args: argparse.Namespace) -> str:
+    from . import perf
+
+    return perf.bench_import(args.files) if args.import_ else perf.run(args.frames)
+
+
+def build_parser() -> argparse.ArgumentParser:
+    parser = Parser(prog="python3 -m bench", description=__doc__.split("\n")[0])
+    sub = parser.add_subparsers(dest="command", required=True, parser_class=Parser)
+    t1 = sub.add_parser("table1", help="the paper's §3.1 simulation beside its Table 1")
+    t1.add_argument("--trials", type=int, default=100)
+    t1.add_argument("--seed", type=int, default=0)
+    t1.set_defaults(run=_table1)
+    perf = sub.add_parser("perf", help="performance figures of the core")
+    perf.add_argument("--frames", type=int, default=10_000)
+    perf.add_argument("--import", dest="import_", action="store_true",
+                      help="time keypoints.load on --files OpenPose JSON files instead")
+    perf.add_argument("--files", type=int, default=10_000, help="how many files --import writes and loads")
+    perf.set_defaults(run=_perf)
+    sub.add_parser("nearends", add_help=False,
+                   help="near-end ranking accuracy on a BVH motion capture clip (--bvh FILE; see --help)")
+    sub.add_parser("seriesbench", add_help=False,
+                   help="a BVH clip filmed by fixed cameras: near ends over a series vs frame by frame")
+    return parser
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    argv = list(sys.argv[1:] if argv is None else argv)
+    try:
+        if argv[:1] == ["nearends"]:  # their options belong to their modules
+            from .nearends import main as bench_main
+            return bench_main(argv[1:])
+        if argv[:1] == ["seriesbench"]:
+            from .seriesbench import main as bench_main
+            return bench_main(argv[1:])
+        args = build_parser().parse_args(argv)
+        print(args.run(args))
+    except PhotoPoseError as exc:
+        print(f"error: {exc}", file=sys.stderr)
+        return EXIT_BAD_INPUT
+    return 0

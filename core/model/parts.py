@@ -1,0 +1,71 @@
+"""The parts of a skeleton model: segments and the plausibility prior's terms (plain frozen data)."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import Mapping
+
+#: The torso-frame directions a prior term may name.
+TORSO_DIRECTIONS = ("up", "down", "left", "right", "forward", "backward")
+
+
+@dataclass(frozen=True)
+class Segment:
+    """A rigid segment between joints ``a`` and ``b`` of relative length ``length``."""
+
+    name: str
+    a: str
+    b: str
+    length: float
+    closing: bool = False
+
+
+@dataclass(frozen=True)
+class Hinge:
+    """A hinge joint: ``child`` bends away from ``parent`` only toward ``bend``.
+
+    ``bend`` is a torso direction for the pose where ``parent`` points along
+    ``rest`` (e.g. knee: thigh down, shin bends backward); it is carried along
+    with the parent segment by the minimal rotation from ``rest``.
+    """
+
+    parent: str
+    child: str
+    bend: str
+    rest: str = "down"
+    weight: float = 1.0
+    tolerance_deg: float = 0.0
+
+
+@dataclass(frozen=True)
+class Limit:
+    """``segment`` may lean toward a torso direction by at most ``max_deg``."""
+
+    segment: str
+    toward: str
+    max_deg: float
+    weight: float = 1.0
+
+
+@dataclass(frozen=True)
+class Twist:
+    """The lines of two segments, seen along the torso axis, differ by at most ``max_deg``."""
+
+    first: str
+    second: str
+    max_deg: float
+    weight: float = 1.0
+
+
+@dataclass(frozen=True)
+class Prior:
+    """Plausibility knowledge used to rank near-end choices and infer hidden joints."""
+
+    up: tuple[str, str]
+    left: tuple[tuple[str, str], ...]
+    hinges: tuple[Hinge, ...] = ()
+    limits: tuple[Limit, ...] = ()
+    twists: tuple[Twist, ...] = ()
+    rest: Mapping[str, str] = field(default_factory=dict)
+    #: Weight of the "camera above" view term: a segment's lower end is usually the farther one.
+    view: float = 0.0
