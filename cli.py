@@ -17,19 +17,15 @@ from typing import Callable, Sequence
 
 import numpy as np
 
+from .core.cli import Parser, parse_scale
 from .core.errors import InputError, PhotoPoseError
 
 PROG = "blender -b [scene.blend] -c photo_pose"
 
 
-class _Parser(argparse.ArgumentParser):
-    def error(self, message: str):  # argparse would sys.exit(2) from inside Blender
-        raise InputError(f"{self.prog}: {message}")
-
-
 def _parser() -> argparse.ArgumentParser:
-    parser = _Parser(prog=PROG, description="Photo Pose from the command line.")
-    sub = parser.add_subparsers(dest="command", parser_class=_Parser)
+    parser = Parser(prog=PROG, description="Photo Pose from the command line.")
+    sub = parser.add_subparsers(dest="command", parser_class=Parser)
     batch = sub.add_parser("batch", help="keypoints of a photo series -> a keyed rig",
                            description="Turn a series of 2D keypoints (OpenPose, COCO, MediaPipe, CSV) into a "
                            "keyed rig: near ends chosen jointly over the frames, bulk keyframes, then save "
@@ -73,20 +69,6 @@ def _parser() -> argparse.ArgumentParser:
     return parser
 
 
-def _scale(text: str):
-    if text in ("min", "constant", "smoothed"):
-        return text
-    if text.startswith("height:"):
-        try:
-            return ("height", float(text.split(":", 1)[1]))
-        except ValueError:
-            raise InputError(f"--scale {text}: height:PIXELS needs a number") from None
-    try:
-        return float(text)
-    except ValueError:
-        raise InputError(f"--scale {text!r}: use min, constant, smoothed, height:PIXELS or a number") from None
-
-
 def _output(path: str | None, option: str) -> str | None:
     if path is None:
         return None
@@ -120,11 +102,10 @@ def batch(args: argparse.Namespace, progress: Callable[[str, int, int], None]) -
     """Run the batch; ``progress`` may raise ``KeyboardInterrupt`` to cancel (nothing is written)."""
     import bpy
 
+    from .bridge import bake, export
     from .bridge import rig as rig_io
-    from .bridge import series as series_io
     from .core import keypoints
     from .core import model as core_model
-    from .core.series import sequence as core_series
 
     start = time.perf_counter()
     out, bvh, fbx = _output(args.out, "--out"), _output(args.bvh, "--bvh"), _output(args.fbx, "--fbx")
@@ -157,30 +138,15 @@ def batch(args: argparse.Namespace, progress: Callable[[str, int, int], None]) -
     elif rig is not None:
         rig_io.check_rig(rig, model)
     progress("read", len(loaded), len(loaded))
-    confidence = np.where(np.isnan(loaded.points[..., 0]), np.nan, loaded.confidence)
-    gen = core_series.steps(model, loaded.points, loaded.frames, s=_scale(args.scale),
-                            continuity=args.continuity, confidence=confidence)
-    while True:
-        try:
-            stage, done, total = next(gen)
-        except StopIteration as stop:
-            result = stop.value
-            break
-        progress(stage, done, total)
-    # Everything is solved: only now change the scene and write files.
-    frames = args.frame_start + (result.frames - result.frames[0]) * args.step
-    if rig is None:
-        rig = rig_io.create_rig(bpy.context, model, args.height, "PhotoPoseRig")
-    stage = series_io.Stage(height, root_motion=not args.no_root_motion,
-                            ground=0.0 if args.ground else None)
-    world = series_io.targets(model, result, stage)
-    keys = series_io.bake(rig, model, frames, world, args.smooth, bone_map)
-    progress("keys", len(frames), len(frames))
-    rig_warnings = []
-    if bone_map is not None:  # non-uniform scale, constraints that fight the pose
-        from .bridge import bonemap as bonemap_io
-
-        rig_warnings = [f"rig '{rig.name}': {w}" for w in bonemap_io.warnings(rig, bone_map)]
+    settings = bake.SeriesSettings(model, loaded.frames, loaded.points, loaded.confidence, scale=parse_scale(args.scale, "--scale", ("min", "constant", "smoothed")),
+                                   continuity=args.continuity, smooth=args.smooth,
+                                   root_motion=not args.no_root_motion, ground=args.ground,
+                                   frame_start=args.frame_start, frame_step=args.step, height_m=height,
+                                   rig_name="PhotoPoseRig", bone_map=bone_map)
+    # Everything is solved before the scene changes and files are written.
+    result, baked = bake.solve_and_bake(bpy.context, settings, progress, rig=rig)
+    rig, keys, frames = baked.rig, baked.keys, baked.frames
+    rig_warnings = [f"rig '{rig.name}': {w}" for w in baked.warnings]  # non-uniform scale, fighting constraints
     if args.fps is not None:
         scene.render.fps = args.fps
     scene.frame_start, scene.frame_end = int(frames[0]), int(frames[-1])
@@ -190,7 +156,7 @@ def batch(args: argparse.Namespace, progress: Callable[[str, int, int], None]) -
     written.append(out)
     for path, kind in ((bvh, "BVH"), (fbx, "FBX")):
         if path is not None:
-            series_io.export(bpy.context, rig, path, kind, int(frames[0]), int(frames[-1]))
+            export.export(bpy.context, rig, path, kind, int(frames[0]), int(frames[-1]))
             written.append(path)
     return {"frames": len(result.frames), "keys": keys, "rig": rig.name, "model": model.name,
             "inferred_frames": int(result.inferred.any(-1).sum()),

@@ -6,7 +6,7 @@ from __future__ import annotations
 
 import bpy
 
-from .bridge import state
+from .bridge import figure, single
 from .core.errors import PhotoPoseError
 
 _handle = None
@@ -19,7 +19,7 @@ def _draw() -> None:
     if settings is None or not settings.show_ghost:
         return
     try:
-        lines = state.ghost_lines(state.active(scene))
+        lines = single.ghost_lines(figure.active(scene))
     except PhotoPoseError:
         return
     if not lines:

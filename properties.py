@@ -10,12 +10,12 @@ import bpy
 from bpy.props import (BoolProperty, CollectionProperty, EnumProperty, FloatProperty, IntProperty,
                        PointerProperty, StringProperty)
 
+from .bridge import figure, series, single
 from .core.errors import PhotoPoseError
 from .core.model import load_model, preset_names
-from .bridge import state
 
 _MODEL_ITEMS = [(name, load_model(name).name.replace("_", " ").title(), load_model(name).description[:200])
-                for name in preset_names()] + [(state.CUSTOM, "Custom (JSON)", "A model loaded from a JSON file")]
+                for name in preset_names()] + [(figure.CUSTOM, "Custom (JSON)", "A model loaded from a JSON file")]
 
 
 def _figure_of(item):
@@ -25,14 +25,14 @@ def _figure_of(item):
 
 
 def _on_near(self, context):
-    figure = _figure_of(self)
-    state.record_override(figure, "near", self.name, float(self.near_b), context.scene.frame_current)
-    figure.status = state.safe_repose(figure)
+    fig = _figure_of(self)
+    series.record_override(fig, "near", self.name, float(self.near_b), context.scene.frame_current)
+    fig.status = single.safe_repose(fig)
 
 
 def _on_length(self, context):
-    figure = _figure_of(self)
-    figure.status = state.safe_repose(figure)
+    fig = _figure_of(self)
+    fig.status = single.safe_repose(fig)
 
 
 class PHOTOPOSE_PG_segment(bpy.types.PropertyGroup):
@@ -45,21 +45,21 @@ class PHOTOPOSE_PG_segment(bpy.types.PropertyGroup):
 
 
 def _on_bone(self, context):
-    figure = _figure_of(self)
-    figure.status = state.safe_repose(figure)
+    fig = _figure_of(self)
+    fig.status = single.safe_repose(fig)
 
 
 def _on_map_root(self, context):
-    self.status = state.safe_repose(self)
+    self.status = single.safe_repose(self)
 
 
 def _on_lengths_source(self, context):
     try:
-        state.apply_lengths(self)
+        single.apply_lengths(self)
     except PhotoPoseError as exc:
         self.status = str(exc)
         return
-    self.status = state.safe_repose(self)
+    self.status = single.safe_repose(self)
 
 
 class PHOTOPOSE_PG_bone(bpy.types.PropertyGroup):
@@ -91,29 +91,29 @@ class PHOTOPOSE_PG_minimum(bpy.types.PropertyGroup):
 
 
 def _get_s(self):
-    return self.get("s_value", 1.0)
+    return self.get(figure.S_VALUE, 1.0)
 
 
 def _set_s(self, value):
-    low = self.get("s_min_value", 0.0)
+    low = figure.s_min(self)
     if value < low:
         value = low
-        self.status = f"s cannot go below s_min = {low:.4g} (set by segment '{self.get('limiting', '?')}')"
+        self.status = f"s cannot go below s_min = {low:.4g} (set by segment '{figure.limiting(self) or '?'}')"
     else:
         self.status = ""
-    self["s_value"] = value
+    self[figure.S_VALUE] = value
 
 
 def _on_s(self, context):
-    state.record_override(self, "s", "", float(self.s), context.scene.frame_current)
-    message = state.safe_repose(self)
+    series.record_override(self, "s", "", float(self.s), context.scene.frame_current)
+    message = single.safe_repose(self)
     if message:
         self.status = message
 
 
 def _on_model(self, context):
     try:
-        state.sync_segments(self, reset_lengths=True)
+        figure.sync_segments(self, reset_lengths=True)
     except PhotoPoseError as exc:
         self.status = str(exc)
 

@@ -10,7 +10,7 @@ import argparse
 import sys
 from typing import Sequence
 
-from core.cli import EXIT_BAD_INPUT, Parser
+from core.cli import EXIT_BAD_INPUT, Parser, UsageError, print_usage_error
 from core.errors import PhotoPoseError
 
 
@@ -62,6 +62,8 @@ def main(argv: Sequence[str] | None = None) -> int:
             return bench_main(argv[1:])
         args = build_parser().parse_args(argv)
         print(args.run(args))
+    except UsageError as exc:
+        return print_usage_error(exc)
     except PhotoPoseError as exc:
         print(f"error: {exc}", file=sys.stderr)
         return EXIT_BAD_INPUT

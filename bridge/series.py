@@ -11,23 +11,19 @@ scrubbing shows each frame's data.
 
 from __future__ import annotations
 
-from dataclasses import dataclass
-from typing import Any, Iterator
+from typing import Any
 
 import bpy
 import numpy as np
 
-from ..core.rigging import posing
-from ..core.series import smoothing
-from ..core.errors import InputError
+from ..core.errors import InputError, PhotoPoseError
 from ..core.keypoints import KeypointSeries
 from ..core.model import Model
-from ..core.series.sequence import Series
-from . import anim
+from . import figure
 from . import photo as photo_io
-from . import rig as rig_io
-
-FRAMES, PIXELS, CONFIDENCE = "series_frames", "series_pixels", "series_confidence"
+from .figure import SERIES_CONFIDENCE as CONFIDENCE
+from .figure import SERIES_FRAMES as FRAMES
+from .figure import SERIES_PIXELS as PIXELS
 
 
 # ------------------------------------------------------------------ stored keypoints
@@ -133,126 +129,72 @@ def place_markers(context: bpy.types.Context, fig: Any, model: Model) -> None:
     show_frame(fig, model, context.scene.frame_current)
 
 
-# ------------------------------------------------------------------ world targets
-@dataclass(frozen=True)
-class Stage:
-    """Where reconstructed joints go in the world.
-
-    With a ``photo`` they sit in front of it as for a single photo (each joint on
-    the ray through its pixel, sized for the photo's current scale).  Without one
-    (the batch command), the camera looks along +Y: camera x -> world X,
-    camera y -> world Z, toward the camera -> -Y, in metres for ``height_m``.
-    """
-
-    height_m: float
-    photo: Any = None
-    depth: float = 0.0
-    root_motion: bool = True
-    ground: float | None = None
-
-
-def targets(model: Model, result: Series, stage: Stage) -> np.ndarray:
-    """World positions ``(F, J, 3)`` of the series' joints on ``stage``."""
-    joints = result.joints
-    s = result.s[:, None]
-    root = model.joint_index(model.root)
-    if stage.photo is not None:
-        width, height = photo_io.image_size(stage.photo)
-        longer = float(max(width, height))
-        local = np.stack([(s * joints[..., 0] - width / 2) / longer,
-                          (s * joints[..., 1] + height / 2) / longer,
-                          s * joints[..., 2] / longer + stage.depth], -1)
-        matrix = np.array(stage.photo.matrix_world)
-        world = local @ matrix[:3, :3].T + matrix[:3, 3]
-    else:
-        k = stage.height_m / model.figure_height
-        world = k * np.stack([joints[..., 0], -joints[..., 2], joints[..., 1]], -1)
-        world -= world[:1, root] * np.array([1.0, 1.0, 0.0])       # first frame's root over the origin
-        world[..., 2] -= world[0, :, 2].min()                         # first frame's lowest joint on z = 0
-    if not stage.root_motion:
-        world -= (world[:, root:root + 1] - world[:1, root:root + 1])
-    if stage.ground is not None:
-        world[..., 2] += stage.ground - world[..., 2].min(axis=1, keepdims=True)
-    return world
+# ------------------------------------------------------------------ overrides and solved frames
+def record_override(fig: Any, kind: str, segment: str, value: float, frame: int) -> None:
+    """In a photo series, remember a near end or ``s`` the user set on the frame shown."""
+    if not has_series(fig):
+        return
+    numbers = np.array(fig[FRAMES], dtype=np.int64)
+    i = index_at(fig, numbers, frame)
+    if i < 0:
+        return
+    number = int(numbers[i])
+    for item in fig.overrides:
+        if item.number == number and item.kind == kind and item.segment == segment:
+            item.value = value
+            return
+    item = fig.overrides.add()
+    item.number, item.kind, item.segment, item.value = number, kind, segment, value
 
 
-# ------------------------------------------------------------------ the rig
-def chain_of(rig: bpy.types.Object, model: Model, bone_map: Any = None) -> posing.Chain:
-    """The :class:`core.posing.Chain` of a generated rig of ``model``, or of any armature
-    driven through ``bone_map`` (a :class:`core.bonemap.BoneMap`)."""
-    if bone_map is not None:
-        from . import bonemap as bonemap_io
-
-        return bonemap_io.chain(rig, model, bone_map)
-    rig_io.check_rig(rig, model)
-    bones = rig.data.bones
-    rest = np.array([np.array(bones[seg.name].matrix_local) for seg in model.tree])
-    connected = np.array([bones[seg.name].use_connect for seg in model.tree])
-    rest_joints = np.zeros((len(model.joints), 3))
-    for k, seg in enumerate(model.tree):
-        rest_joints[model.seg_a[k]] = np.array(bones[seg.name].head_local)
-        rest_joints[model.seg_b[k]] = np.array(bones[seg.name].tail_local)
-    return posing.model_chain(model, rest, rest_joints, connected)
+def overrides(fig: Any, model: Model) -> dict[str, Any]:
+    """The figure's series settings and overrides as :func:`core.series.steps` keywords."""
+    near: dict[int, dict[str, str]] = {}
+    s_over: dict[int, float] = {}
+    names = {seg.name: seg for seg in model.tree}
+    for item in fig.overrides:
+        if item.kind == "near" and item.segment in names:
+            seg = names[item.segment]
+            near.setdefault(item.number, {})[seg.name] = seg.b if item.value >= 0.5 else seg.a
+        elif item.kind == "s":
+            s_over[item.number] = item.value
+    policy: Any = fig.scale_policy
+    if policy == "height":
+        policy = ("height", fig.height_px)
+    return dict(s=policy, continuity=fig.continuity, near_overrides=near, s_overrides=s_over)
 
 
-def bake_steps(rig: bpy.types.Object, model: Model, frames: np.ndarray, world: np.ndarray,
-               smooth: float = 0.0, bone_map: Any = None) -> Iterator[tuple[str, int, int]]:
-    """Generator: pose ``rig`` at scene ``frames`` from world targets ``(F, J, 3)`` and key it.
-
-    With a ``bone_map`` any armature is driven: its mapped and root bones are keyed,
-    the bones between them are set to their rest pose relative to their parents.
-    Yields ``(stage, done, total)``; the scene changes only in the last step.
-    Returns the number of keys written.
-    """
-    if smooth:
-        world = smoothing.gaussian(world, frames, smooth)
-    chain = chain_of(rig, model, bone_map)
-    if bone_map is not None:
-        from . import bonemap as bonemap_io
-
-        bonemap_io.use_fk(rig, bone_map)  # a Rigify rig's limbs follow the FK controls keyed here
-    inverse = np.array(rig.matrix_world.inverted())
-    local = world @ inverse[:3, :3].T + inverse[:3, 3]
-    yield "pose", 0, len(frames)
-    quats, locs = posing.solve(chain, local)
-    quats = posing.continuous(quats)
-    yield "pose", len(frames), len(frames)
-    curves, columns = [], []
-    for b, name in enumerate(chain.names):
-        if chain.mode[b] == posing.PASSIVE:
-            continue
-        path = f'pose.bones["{bpy.utils.escape_identifier(name)}"]'
-        for i in range(4):
-            curves.append(anim.Curve(path + ".rotation_quaternion", i, name))
-            columns.append(quats[:, b, i])
-        if not chain.connected[b]:
-            for i in range(3):
-                curves.append(anim.Curve(path + ".location", i, name))
-                columns.append(locs[:, b, i])
-    pose_bones = rig.pose.bones
-    for b, name in enumerate(chain.names):
-        pose_bones[name].rotation_mode = "QUATERNION"
-        if chain.mode[b] == posing.PASSIVE:
-            pose_bones[name].rotation_quaternion = (1.0, 0.0, 0.0, 0.0)
-            pose_bones[name].location = (0.0, 0.0, 0.0)
-            pose_bones[name].scale = (1.0, 1.0, 1.0)
-    if bone_map is None:
-        for pose_bone in pose_bones:
-            pose_bone.rotation_mode = "QUATERNION"
-    keys = anim.write(rig, curves, frames, np.stack(columns, -1), f"{rig.name}Action")
-    yield "keys", len(frames), len(frames)
-    return keys
+def write_series(fig: Any, result: Any) -> None:
+    """Keep a solved series' per-frame near ends and ``s`` on the figure and list its flags."""
+    fig[figure.SOLVED_FRAMES] = [int(n) for n in result.frames]
+    fig[figure.SOLVED_NEAR] = result.near.astype(int).ravel().tolist()
+    fig[figure.SOLVED_S] = [float(v) for v in result.s]
+    fig[figure.SOLVED_S_MIN] = [float(v) for v in result.s_min]
+    fig.flags.clear()
+    numbers = np.array(fig[FRAMES], dtype=np.int64)
+    first = int(numbers[0])
+    for flag in list(result.skipped) + list(result.flags):
+        item = fig.flags.add()
+        item.frame = int(fig.series_start + (flag.frame - first) * fig.series_step)
+        item.kind, item.detail = flag.kind, flag.detail
 
 
-def bake(rig: bpy.types.Object, model: Model, frames: np.ndarray, world: np.ndarray,
-         smooth: float = 0.0, bone_map: Any = None) -> int:
-    """:func:`bake_steps` run to the end."""
-    gen = bake_steps(rig, model, frames, world, smooth, bone_map)
-    while True:
-        try:
-            next(gen)
-        except StopIteration as stop:
-            return stop.value
+def show_solved(fig: Any, number: int) -> None:
+    """Show the solved near ends and ``s`` of keypoint frame ``number`` (raw writes: no update);
+    nothing when that frame was not solved."""
+    if figure.SOLVED_FRAMES not in fig.keys():
+        return
+    solved = np.array(fig[figure.SOLVED_FRAMES], dtype=np.int64)
+    k = int(np.searchsorted(solved, number))
+    if k >= len(solved) or solved[k] != number:
+        return
+    count = len(fig.segments)
+    near = fig[figure.SOLVED_NEAR][k * count:(k + 1) * count]
+    if len(near) == count:
+        for item, flag in zip(fig.segments, near):
+            item["near_b"] = bool(flag)
+    fig[figure.S_MIN] = float(fig[figure.SOLVED_S_MIN][k])
+    fig[figure.S_VALUE] = float(fig[figure.SOLVED_S][k])
 
 
 # ------------------------------------------------------------------ scrubbing
@@ -260,9 +202,6 @@ def bake(rig: bpy.types.Object, model: Model, frames: np.ndarray, world: np.ndar
 def on_frame_change(scene: bpy.types.Scene, *_: Any) -> None:
     """Frame-change handler: every figure with a series shows the current frame's markers,
     photo, near ends and ``s``.  Never raises (a broken figure is left as it is)."""
-    from ..core.errors import PhotoPoseError
-    from . import state
-
     settings = getattr(scene, "photo_pose", None)
     if settings is None:
         return
@@ -270,9 +209,9 @@ def on_frame_change(scene: bpy.types.Scene, *_: Any) -> None:
         if not has_series(fig):
             continue
         try:
-            number = show_frame(fig, state.model_of(fig), scene.frame_current)
+            number = show_frame(fig, figure.model_of(fig), scene.frame_current)
             if number is not None:
-                state.show_solved(fig, number)
+                show_solved(fig, number)
         except PhotoPoseError as exc:
             fig.status = str(exc)
 
@@ -285,40 +224,6 @@ def register_handlers() -> None:
 def unregister_handlers() -> None:
     while on_frame_change in bpy.app.handlers.frame_change_post:
         bpy.app.handlers.frame_change_post.remove(on_frame_change)
-
-
-# ------------------------------------------------------------------ export
-def export(context: bpy.types.Context, rig: bpy.types.Object, path: str, kind: str,
-           frame_start: int, frame_end: int) -> None:
-    """Write ``rig``'s animation with Blender's own BVH or FBX exporter."""
-    import os
-
-    folder = os.path.dirname(os.path.abspath(path))
-    if not os.path.isdir(folder):
-        raise InputError(f"{path}: folder {folder} does not exist")
-    scene = context.scene
-    with context.temp_override(active_object=rig, object=rig, selected_objects=[rig],
-                               selected_editable_objects=[rig]):
-        if kind == "BVH":
-            result = bpy.ops.export_anim.bvh(filepath=path, frame_start=frame_start, frame_end=frame_end,
-                                             rotate_mode="NATIVE", root_transform_only=False)
-        elif kind == "FBX":
-            previous = [o for o in scene.objects if o.select_get()]
-            for o in previous:
-                o.select_set(False)
-            rig.select_set(True)
-            try:
-                result = bpy.ops.export_scene.fbx(filepath=path, use_selection=True, object_types={"ARMATURE"},
-                                                  bake_anim=True, add_leaf_bones=False,
-                                                  bake_anim_use_all_actions=False, bake_anim_use_nla_strips=False)
-            finally:
-                rig.select_set(False)
-                for o in previous:
-                    o.select_set(True)
-        else:
-            raise InputError(f"unknown export format {kind!r}: BVH or FBX")
-    if "FINISHED" not in result or not os.path.isfile(path):
-        raise InputError(f"{path}: Blender's {kind} exporter did not write the file")
 
 
 # ------------------------------------------------------------------ Movie Clip tracks

@@ -22,26 +22,47 @@ from .solve.reconstruct import parse_points, reconstruct
 EXIT_BAD_INPUT = 2
 
 
+class UsageError(InputError):
+    """A command line that argparse refuses; ``str()`` is ``"PROG: message"``."""
+
+    def __init__(self, prog: str, detail: str, usage: str):
+        super().__init__(f"{prog}: {detail}")
+        self.prog, self.detail, self.usage = prog, detail, usage
+
+
 class Parser(argparse.ArgumentParser):
-    def error(self, message: str) -> None:  # argparse's own exit 2, with our prefix
-        self.print_usage(sys.stderr)
-        self.exit(EXIT_BAD_INPUT, f"{self.prog}: error: {message}\n")
+    """argparse that raises :class:`UsageError` instead of exiting (Blender must not exit on a typo).
+    The command lines here, ``python3 -m bench`` and the batch command all use it."""
+
+    def error(self, message: str):
+        raise UsageError(self.prog, message, self.format_usage())
 
 
-def _scale(text: str) -> Any:
-    if text == "min":
-        return "min"
+def print_usage_error(exc: UsageError) -> int:
+    """What argparse itself prints for a refused command line; returns the exit status (2)."""
+    sys.stderr.write(exc.usage)
+    sys.stderr.write(f"{exc.prog}: error: {exc.detail}\n")
+    return EXIT_BAD_INPUT
+
+
+def parse_scale(text: str, option: str, words: tuple[str, ...] = ("min",), parallel: bool = False) -> Any:
+    """A scale given on a command line: one of ``words``, ``height:PIXELS``, ``parallel:SEGMENT``
+    (when ``parallel``) or a number, as :func:`core.solve.reconstruct.reconstruct` and
+    :func:`core.series.sequence.steps` take it."""
+    if text in words:
+        return text
     if text.startswith("height:"):
         try:
-            return ("height", float(text[7:]))
+            return ("height", float(text.split(":", 1)[1]))
         except ValueError:
-            raise InputError(f"--s height:<pixels> needs a number, got {text!r}") from None
-    if text.startswith("parallel:"):
-        return ("parallel", text[9:])
+            raise InputError(f"{option} {text}: height:PIXELS needs a number") from None
+    if parallel and text.startswith("parallel:"):
+        return ("parallel", text.split(":", 1)[1])
     try:
         return float(text)
     except ValueError:
-        raise InputError(f"--s must be min, a number, height:<pixels> or parallel:<segment>; got {text!r}") from None
+        forms = ", ".join(words + ("height:PIXELS",) + (("parallel:SEGMENT",) if parallel else ()))
+        raise InputError(f"{option} {text!r}: use {forms} or a number") from None
 
 
 def _reconstruct(args: argparse.Namespace) -> dict[str, Any]:
@@ -80,7 +101,7 @@ def _reconstruct(args: argparse.Namespace) -> dict[str, Any]:
             raise InputError(f"{where}: 'image_size' must be [width, height]")
         principal = [jsonio.finite_number(size[0], f"{where}: image width") / 2,
                      jsonio.finite_number(size[1], f"{where}: image height") / 2]
-    result = reconstruct(model, points, s=_scale(args.s), near=near, aspect=aspect, clamp=args.clamp,
+    result = reconstruct(model, points, s=parse_scale(args.s, "--s", parallel=True), near=near, aspect=aspect, clamp=args.clamp,
                          focal=focal, principal=principal)
     return result.frame(0)
 
@@ -144,10 +165,11 @@ def build_parser() -> argparse.ArgumentParser:
 
 def main(argv: Sequence[str] | None = None) -> int:
     argv = list(sys.argv[1:] if argv is None else argv)
-    parser = build_parser()
-    args = parser.parse_args(argv)
     try:
+        args = build_parser().parse_args(argv)
         out = args.run(args)
+    except UsageError as exc:
+        return print_usage_error(exc)
     except PhotoPoseError as exc:
         print(f"error: {exc}", file=sys.stderr)
         return EXIT_BAD_INPUT

@@ -9,9 +9,8 @@ import bpy
 from bpy.props import StringProperty
 from bpy_extras.io_utils import ImportHelper
 
+from ..bridge import figure, series, single
 from ..bridge import bonemap as bonemap_io
-from ..bridge import series as series_io
-from ..bridge import state
 from ..core.rigging import bonemap
 from ..core.errors import InputError
 from .common import figure_with, reports_errors
@@ -32,21 +31,21 @@ def _armature_ready(cls, context) -> bool:
 def _apply(self, context, fig, model, bone_map) -> None:
     """Put ``bone_map`` on the figure, take the lengths, re-pose and report what fights the pose."""
     bonemap_io.write_map(fig, model, bone_map)
-    source = state.apply_lengths(fig)
+    source = single.apply_lengths(fig)
     problems = bonemap_io.warnings(fig.rig, bone_map)
     try:
-        state.repose(fig)
+        single.repose(fig)
         problems += _fights(context, fig, bone_map)
     except InputError as exc:  # no markers yet: the map is kept, posing waits for them
         fig.status = str(exc)
     for line in problems:
         self.report({"WARNING"}, line)
-    fig["rig_warnings"] = problems
+    figure.set_rig_warnings(fig, problems)
     self.report({"INFO"}, f"lengths {source}")
 
 
 def _fights(context, fig, bone_map) -> list[str]:
-    model, world = state.world_targets(fig)
+    model, world = single.world_targets(fig)
     return bonemap_io.check_pose(context, fig.rig, model, bone_map, world)
 
 
@@ -64,8 +63,8 @@ class PHOTOPOSE_OT_auto_map(bpy.types.Operator):
 
     @reports_errors
     def execute(self, context):
-        fig = state.active(context.scene)
-        model = state.base_model(fig)
+        fig = figure.active(context.scene)
+        model = figure.base_model(fig)
         found = bonemap_io.detect(fig.rig, model)
         if not found.map.bones:
             raise InputError(f"no bone of '{fig.rig.name}' matches a segment of '{model.name}': map them by hand")
@@ -91,11 +90,11 @@ class PHOTOPOSE_OT_save_map(bpy.types.Operator):
 
     @reports_errors
     def execute(self, context):
-        fig = state.active(context.scene)
+        fig = figure.active(context.scene)
         name = self.name.strip()
         if not name or any(c in name for c in '/\\:*?"<>|') or name.startswith("."):
             raise InputError(f"preset name {self.name!r} is not a plain file name")
-        bone_map = bonemap_io.map_of(fig, state.base_model(fig))
+        bone_map = bonemap_io.map_of(fig, figure.base_model(fig))
         path = os.path.join(maps_folder(), name + ".json")
         bone_map.save(path)
         self.report({"INFO"}, f"saved bone map to {path}")
@@ -122,8 +121,8 @@ class PHOTOPOSE_OT_load_map(bpy.types.Operator, ImportHelper):
 
     @reports_errors
     def execute(self, context):
-        fig = state.active(context.scene)
-        model = state.base_model(fig)
+        fig = figure.active(context.scene)
+        model = figure.base_model(fig)
         bone_map = bonemap.load(self.filepath, model)
         bone_map.check_bones([b.name for b in fig.rig.data.bones], fig.rig.name)
         _apply(self, context, fig, model, bone_map)
@@ -142,11 +141,11 @@ class PHOTOPOSE_OT_clear_map(bpy.types.Operator):
         return figure_with(cls, context, lambda fig: len(fig.bone_map) > 0, "There is no bone map")
 
     def execute(self, context):
-        fig = state.active(context.scene)
-        bonemap_io.write_map(fig, state.base_model(fig), None)
+        fig = figure.active(context.scene)
+        bonemap_io.write_map(fig, figure.base_model(fig), None)
         fig.bone_map.clear()
-        fig["rig_warnings"] = []
-        state.sync_segments(fig, reset_lengths=True)
+        figure.set_rig_warnings(fig, [])
+        figure.sync_segments(fig, reset_lengths=True)
         return {"FINISHED"}
 
 
@@ -160,17 +159,17 @@ class PHOTOPOSE_OT_estimate_proportions(bpy.types.Operator):
 
     @classmethod
     def poll(cls, context):
-        return figure_with(cls, context, series_io.has_series, "Import keypoints for a series of frames first")
+        return figure_with(cls, context, series.has_series, "Import keypoints for a series of frames first")
 
     @reports_errors
     def execute(self, context):
         from ..core.rigging import proportions
 
-        fig = state.active(context.scene)
-        model = state.base_model(fig)
-        _, pixels, _ = series_io.stored(fig, model)
+        fig = figure.active(context.scene)
+        model = figure.base_model(fig)
+        _, pixels, _ = series.stored(fig, model)
         found = proportions.estimate(model, pixels)
-        fig["estimated_lengths"] = found
+        figure.set_estimated_lengths(fig, found)
         self.report({"INFO"}, "subject's proportions: " + ", ".join(f"{k} {v:.3g}" for k, v in found.items()))
         return {"FINISHED"}
 

@@ -5,13 +5,13 @@ from __future__ import annotations
 
 import functools
 
-from ..bridge import state
+from ..bridge import figure
 from ..core.errors import PhotoPoseError
 
 
 def figure_ready(cls, context) -> bool:
     """Whether the scene has a photo (a figure); says so in the poll message when not."""
-    if state.active_or_none(context.scene) is None:
+    if figure.active_or_none(context.scene) is None:
         cls.poll_message_set("Add a photo first")
         return False
     return True
@@ -21,7 +21,7 @@ def figure_with(cls, context, wanted, message: str) -> bool:
     """Whether there is a figure and ``wanted(figure)`` holds; the poll message says why not."""
     if not figure_ready(cls, context):
         return False
-    if not wanted(state.active(context.scene)):
+    if not wanted(figure.active(context.scene)):
         cls.poll_message_set(message)
         return False
     return True

@@ -9,8 +9,8 @@ import bpy
 from bpy.props import CollectionProperty, EnumProperty, FloatProperty, IntProperty, StringProperty
 from bpy_extras.io_utils import ImportHelper
 
+from ..bridge import figure, series, single
 from ..bridge import photo as photo_io
-from ..bridge import state
 from ..core import jsonio
 from ..core.errors import InputError, PhotoPoseError
 from ..core.model import Model, load_model, preset_names
@@ -68,7 +68,7 @@ class PHOTOPOSE_OT_add_photo(bpy.types.Operator, ImportHelper):
         photo = photo_io.create_photo(context, image, INITIAL_SIZE_M)
         camera = photo_io.create_camera(context, photo)
         settings = context.scene.photo_pose
-        previous = state.active_or_none(context.scene)
+        previous = figure.active_or_none(context.scene)
         fig = settings.figures.add()  # a new photo is a new figure; the others stay as they are
         fig.name = photo.name
         if previous is not None:
@@ -84,10 +84,10 @@ class PHOTOPOSE_OT_add_photo(bpy.types.Operator, ImportHelper):
             user.frame_duration, user.frame_start, user.frame_offset = image.frame_duration, context.scene.frame_start, 0
             user.use_auto_refresh = True
         context.scene.camera = camera
-        state.sync_segments(fig)
-        series = (f", the first of {len(images)} photos" if len(images) > 1 else
-                  f", a movie of {image.frame_duration} frames" if image.source == "MOVIE" else "")
-        self.report({"INFO"}, f"added photo {image.name} ({image.size[0]} x {image.size[1]} px{series})")
+        figure.sync_segments(fig)
+        what = (f", the first of {len(images)} photos" if len(images) > 1 else
+                f", a movie of {image.frame_duration} frames" if image.source == "MOVIE" else "")
+        self.report({"INFO"}, f"added photo {image.name} ({image.size[0]} x {image.size[1]} px{what})")
         return {"FINISHED"}
 
 
@@ -150,20 +150,19 @@ class PHOTOPOSE_OT_import_keypoints(NeedsFigure, bpy.types.Operator, ImportHelpe
 
     @reports_errors
     def execute(self, context):
-        fig = state.active(context.scene)
-        photo = state.photo_of(fig)
+        fig = figure.active(context.scene)
+        photo = figure.photo_of(fig)
         path = self._paths()
-        single = isinstance(path, str) and os.path.isfile(path)
-        if self.format == "reconstruct" or (self.format == "auto" and single and path.lower().endswith(".json")
+        one_file = isinstance(path, str) and os.path.isfile(path)
+        if self.format == "reconstruct" or (self.format == "auto" and one_file and path.lower().endswith(".json")
                                             and _is_reconstruct_json(path)):
             return self._single(context, fig, photo, path)
         return self._series(context, fig, photo, path)
 
     def _series(self, context, fig, photo, path):
-        from ..bridge import series as series_io
         from ..core import keypoints
 
-        model = state.model_of(fig)
+        model = figure.model_of(fig)
         person = self.person_index if self.person == "index" else self.person
         loaded = keypoints.load(path, self.format, model=model, min_confidence=self.min_confidence or None,
                                 person=person, on_error=self.on_error)
@@ -179,20 +178,18 @@ class PHOTOPOSE_OT_import_keypoints(NeedsFigure, bpy.types.Operator, ImportHelpe
             raise InputError(f"the figure's photo series has {photos} photos but the keypoints have {len(loaded)} "
                              f"frames ({loaded.sources[0]} ... {loaded.sources[-1]}); import matching files")
         for f, number in enumerate(loaded.frames):
-            state.check_on_photo(photo, model, loaded.points[f], f"frame {int(number)} ({loaded.sources[f]}): point")
+            single.check_on_photo(photo, model, loaded.points[f], f"frame {int(number)} ({loaded.sources[f]}): point")
         # Only now change the scene.
-        series_io.store(fig, loaded, self.frame_start, self.frame_step)
+        series.store(fig, loaded, self.frame_start, self.frame_step)
         fig.flags.clear()
-        for key in ("series_solved", "series_near", "series_s", "series_s_min"):
-            if key in fig.keys():
-                del fig[key]
-        state.sync_segments(fig)
+        figure.forget_solved(fig)
+        figure.sync_segments(fig)
         scene = context.scene
         scene.frame_start = self.frame_start
-        scene.frame_end = int(series_io.scene_frames(fig, loaded.frames)[-1])
+        scene.frame_end = int(series.scene_frames(fig, loaded.frames)[-1])
         scene.frame_current = self.frame_start
-        series_io.place_markers(context, fig, model)
-        state.set_scale(fig)
+        series.place_markers(context, fig, model)
+        single.set_scale(fig)
         for warning in loaded.warnings[:3]:
             self.report({"WARNING"}, warning)
         more = f" ({len(loaded.warnings)} warnings)" if loaded.warnings else ""
@@ -207,14 +204,14 @@ class PHOTOPOSE_OT_import_keypoints(NeedsFigure, bpy.types.Operator, ImportHelpe
         model_name = doc.get("model", fig.model)
         if model_name in preset_names():
             model = load_model(model_name)
-        elif fig.model == state.CUSTOM and model_name in (state.CUSTOM, state.base_model(fig).name):
-            model_name, model = state.CUSTOM, state.base_model(fig)
+        elif fig.model == figure.CUSTOM and model_name in (figure.CUSTOM, figure.base_model(fig).name):
+            model_name, model = figure.CUSTOM, figure.base_model(fig)
         else:
             raise InputError(f"{path}: model {model_name!r} is neither a preset ({', '.join(preset_names())}) "
                              "nor the loaded JSON model")
         # Validate everything before touching the scene: points, the photo's bounds, near ends, s_min.
         pixels = parse_points(model, doc["points"], f"{path}: points")
-        state.check_on_photo(photo, model, pixels, f"{os.path.basename(path)}: point")
+        single.check_on_photo(photo, model, pixels, f"{os.path.basename(path)}: point")
         near = doc.get("near")
         if near is not None and not isinstance(near, dict):
             raise InputError(f"{path}: 'near' must map segment names to the nearer joint")
@@ -228,10 +225,10 @@ class PHOTOPOSE_OT_import_keypoints(NeedsFigure, bpy.types.Operator, ImportHelpe
                 photo_io.remove_marker(photo, joint)
             else:
                 photo_io.set_marker(context, photo, joint, float(u), float(v))
-        state.sync_segments(fig)
+        figure.sync_segments(fig)
         if near is not None:
-            state.write_near(fig, model, near)
-        state.set_scale(fig)  # start at Taylor's default, s = s_min
+            figure.write_near(fig, model, near)
+        single.set_scale(fig)  # start at Taylor's default, s = s_min
         seen = int((pixels[:, 0] == pixels[:, 0]).sum())
         self.report({"INFO"}, f"{seen} of {len(model.observed)} joints placed from {os.path.basename(path)}")
         return {"FINISHED"}
@@ -256,12 +253,12 @@ class PHOTOPOSE_OT_load_model(NeedsFigure, bpy.types.Operator, ImportHelper):
 
     @reports_errors
     def execute(self, context):
-        fig = state.active(context.scene)
+        fig = figure.active(context.scene)
         path = bpy.path.abspath(self.filepath)
         model = Model.from_dict(jsonio.load(path), source=os.path.basename(path))  # validated first
         fig.custom_model = jsonio.dumps(model.to_dict())
-        fig.model = state.CUSTOM
-        state.sync_segments(fig, reset_lengths=True)
+        fig.model = figure.CUSTOM
+        figure.sync_segments(fig, reset_lengths=True)
         self.report({"INFO"}, f"model '{model.name}': {len(model.joints)} joints, {len(model.segments)} segments")
         return {"FINISHED"}
 

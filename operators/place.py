@@ -6,8 +6,8 @@ from __future__ import annotations
 import bpy
 from mathutils import Vector, geometry
 
+from ..bridge import figure, single
 from ..bridge import photo as photo_io
-from ..bridge import state
 from .common import figure_ready, reports_errors
 
 
@@ -133,9 +133,9 @@ class PHOTOPOSE_OT_place_joints(bpy.types.Operator):
 
     @reports_errors
     def _start(self, context):
-        fig = state.active(context.scene)
-        photo = state.photo_of(fig)
-        model = state.base_model(fig)
+        fig = figure.active(context.scene)
+        photo = figure.photo_of(fig)
+        model = figure.base_model(fig)
         self._placer = JointPlacer(context, photo, model.observed)
         context.area.header_text_set(self._placer.header())
         context.window_manager.modal_handler_add(self)
@@ -159,8 +159,8 @@ class PHOTOPOSE_OT_place_joints(bpy.types.Operator):
 
     @reports_errors
     def _accept(self, context):
-        fig = state.active(context.scene)
-        state.set_scale(fig)
+        fig = figure.active(context.scene)
+        single.set_scale(fig)
         placed = len(photo_io.markers(self._placer.photo))
         self.report({"INFO"}, f"{placed} of {len(self._placer.joints)} joints marked")
         return {"FINISHED"}

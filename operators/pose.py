@@ -6,8 +6,8 @@ from __future__ import annotations
 import bpy
 from bpy.props import FloatProperty, IntProperty, StringProperty
 
+from ..bridge import figure, series, single
 from ..bridge import rig as rig_io
-from ..bridge import state
 from ..core.errors import InputError
 from .common import NeedsFigure, figure_ready, figure_with, reports_errors
 
@@ -21,10 +21,10 @@ class PHOTOPOSE_OT_auto_near_ends(NeedsFigure, bpy.types.Operator):
 
     @reports_errors
     def execute(self, context):
-        fig = state.active(context.scene)
-        near, score = state.auto_near(fig)
-        state.write_near(fig, state.model_of(fig), near)
-        state.repose(fig)
+        fig = figure.active(context.scene)
+        near, score = single.auto_near(fig)
+        figure.write_near(fig, figure.model_of(fig), near)
+        single.repose(fig)
         self.report({"INFO"}, f"most plausible near ends chosen (penalty {score:.4f})")
         return {"FINISHED"}
 
@@ -40,16 +40,16 @@ class PHOTOPOSE_OT_ranked_near_ends(NeedsFigure, bpy.types.Operator):
 
     @reports_errors
     def execute(self, context):
-        fig = state.active(context.scene)
-        model = state.model_of(fig)
-        ranked = state.ranked(fig, top=64)
-        current = state.near_flags(fig, model)
+        fig = figure.active(context.scene)
+        model = figure.model_of(fig)
+        ranked = single.ranked(fig, top=64)
+        current = figure.near_flags(fig, model)
         matches = [k for k in range(len(ranked.scores)) if (ranked.near[k] == current).all()]
         here = matches[0] if matches else -1
         target = min(max(here + self.step, 0), len(ranked.scores) - 1)
-        state.write_near(fig, model, ranked.near[target])
-        fig["rank"] = target + 1
-        state.repose(fig)
+        figure.write_near(fig, model, ranked.near[target])
+        figure.set_rank(fig, target + 1)
+        single.repose(fig)
         self.report({"INFO"}, f"choice {target + 1} of {len(ranked.scores)} shown, "
                               f"penalty {ranked.scores[target]:.4f}")
         return {"FINISHED"}
@@ -66,14 +66,14 @@ class PHOTOPOSE_OT_flip_near_end(NeedsFigure, bpy.types.Operator):
 
     @reports_errors
     def execute(self, context):
-        fig = state.active(context.scene)
+        fig = figure.active(context.scene)
         items = fig.segments
         if self.segment not in items:
             raise InputError(f"no segment '{self.segment}' in the near-end list")
         item = items[self.segment]
         item["near_b"] = not item.near_b
-        state.record_override(fig, "near", item.name, float(item.near_b), context.scene.frame_current)
-        state.repose(fig)
+        series.record_override(fig, "near", item.name, float(item.near_b), context.scene.frame_current)
+        single.repose(fig)
         return {"FINISHED"}
 
 
@@ -86,9 +86,9 @@ class PHOTOPOSE_OT_reset_scale(NeedsFigure, bpy.types.Operator):
 
     @reports_errors
     def execute(self, context):
-        fig = state.active(context.scene)
-        state.set_scale(fig)
-        state.repose(fig)  # report what the live update could only put in the status line
+        fig = figure.active(context.scene)
+        single.set_scale(fig)
+        single.repose(fig)  # report what the live update could only put in the status line
         return {"FINISHED"}
 
 
@@ -107,9 +107,9 @@ class PHOTOPOSE_OT_scale_from_height(NeedsFigure, bpy.types.Operator):
 
     @reports_errors
     def execute(self, context):
-        fig = state.active(context.scene)
-        state.set_scale(fig, state.scale_from_height(fig, self.pixels))
-        state.repose(fig)
+        fig = figure.active(context.scene)
+        single.set_scale(fig, single.scale_from_height(fig, self.pixels))
+        single.repose(fig)
         return {"FINISHED"}
 
 
@@ -121,7 +121,7 @@ class PHOTOPOSE_OT_add_constraint(NeedsFigure, bpy.types.Operator):
     bl_options = {"REGISTER", "UNDO"}
 
     def execute(self, context):
-        fig = state.active(context.scene)
+        fig = figure.active(context.scene)
         fig.constraints.add()
         fig.constraint_index = len(fig.constraints) - 1
         return {"FINISHED"}
@@ -136,14 +136,14 @@ class PHOTOPOSE_OT_remove_constraint(bpy.types.Operator):
 
     @classmethod
     def poll(cls, context):
-        fig = state.active_or_none(context.scene)
+        fig = figure.active_or_none(context.scene)
         if fig is None or not 0 <= fig.constraint_index < len(fig.constraints):
             cls.poll_message_set("Select a constraint")
             return False
         return True
 
     def execute(self, context):
-        fig = state.active(context.scene)
+        fig = figure.active(context.scene)
         fig.constraints.remove(fig.constraint_index)
         fig.constraint_index = min(fig.constraint_index, len(fig.constraints) - 1)
         return {"FINISHED"}
@@ -162,8 +162,8 @@ class PHOTOPOSE_OT_solve_scale(bpy.types.Operator):
 
     @reports_errors
     def execute(self, context):
-        fig = state.active(context.scene)
-        found = state.scale_from_constraints(fig)
+        fig = figure.active(context.scene)
+        found = single.scale_from_constraints(fig)
         if not found:
             raise InputError("the constraints have no minimum between s_min and 3 s_min")
         fig.minima.clear()
@@ -171,7 +171,7 @@ class PHOTOPOSE_OT_solve_scale(bpy.types.Operator):
             item = fig.minima.add()
             item.s, item.residual = minimum.s, minimum.residual
         fig.s = found[0].s
-        state.repose(fig)
+        single.repose(fig)
         self.report({"INFO"}, f"{len(found)} minimum(s); using s = {found[0].s:.5g} "
                               f"(residual {found[0].residual:.3g})")
         return {"FINISHED"}
@@ -188,11 +188,11 @@ class PHOTOPOSE_OT_use_minimum(NeedsFigure, bpy.types.Operator):
 
     @reports_errors
     def execute(self, context):
-        fig = state.active(context.scene)
+        fig = figure.active(context.scene)
         if not 0 <= self.index < len(fig.minima):
             raise InputError(f"no minimum #{self.index + 1}: run Solve Scale first")
         fig.s = fig.minima[self.index].s
-        state.repose(fig)
+        single.repose(fig)
         return {"FINISHED"}
 
 
@@ -212,12 +212,12 @@ class PHOTOPOSE_OT_create_rig(bpy.types.Operator):
 
     @reports_errors
     def execute(self, context):
-        fig = state.active(context.scene)
-        model = state.model_of(fig)
-        state.solve(fig)  # refuse before creating anything when the markers can't be solved
+        fig = figure.active(context.scene)
+        model = figure.model_of(fig)
+        single.solve(fig)  # refuse before creating anything when the markers can't be solved
         rig = rig_io.create_rig(context, model, fig.height, f"Photo Pose {model.name}")
         fig.rig = rig
-        state.repose(fig)
+        single.repose(fig)
         self.report({"INFO"}, f"created and posed '{rig.name}' ({len(model.tree)} bones)")
         return {"FINISHED"}
 

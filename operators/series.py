@@ -9,10 +9,7 @@ import bpy
 from bpy.props import EnumProperty, StringProperty
 from bpy_extras.io_utils import ExportHelper
 
-from ..bridge import bonemap as bonemap_io
-from ..bridge import rig as rig_io
-from ..bridge import series as series_io
-from ..bridge import state
+from ..bridge import anim, bake, export, figure, series, single
 from ..core.errors import InputError, PhotoPoseError
 from .common import figure_ready, figure_with, reports_errors
 
@@ -21,29 +18,7 @@ TICK = 0.05
 
 
 def _series_ready(cls, context) -> bool:
-    return figure_with(cls, context, series_io.has_series, "Import keypoints for a series of frames first")
-
-
-def _finish(context, fig, result) -> tuple[int, bpy.types.Object]:
-    """Write a solved series into the scene: per-frame choices, flags, the rig and its keys."""
-    model = result.model
-    rig = fig.rig
-    if rig is None or rig.name not in context.scene.objects:
-        rig = rig_io.create_rig(context, model, fig.height, f"{fig.name}Rig")
-        fig.rig = rig
-    photo = state.photo_of(fig)
-    s_ref = max(fig.s, fig.get("s_min_value", 0.0)) or float(result.s[0])
-    state.apply_scale(fig, model, s_ref)
-    context.view_layer.update()
-    stage = series_io.Stage(fig.height, photo=photo, depth=state._depth(photo, model, s_ref),
-                            root_motion=fig.root_motion, ground=0.0 if fig.ground else None)
-    world = series_io.targets(model, result, stage)
-    frames = series_io.scene_frames(fig, result.frames)
-    bone_map = bonemap_io.map_of(fig, model)
-    keys = series_io.bake(rig, model, frames, world, fig.smooth, bone_map)
-    state.write_series(fig, result)
-    fig["rig_warnings"] = bonemap_io.warnings(rig, bone_map) if bone_map is not None else []
-    return keys, rig
+    return figure_with(cls, context, series.has_series, "Import keypoints for a series of frames first")
 
 
 class PHOTOPOSE_OT_bake_series(bpy.types.Operator):
@@ -58,36 +33,31 @@ class PHOTOPOSE_OT_bake_series(bpy.types.Operator):
     def poll(cls, context):
         return _series_ready(cls, context)
 
-    def _summary(self, context, fig, result, keys, rig, seconds):
+    def _summary(self, context, fig, result, baked, seconds):
         frames = len(result.frames)
         inferred = int(result.inferred.any(-1).sum())
-        message = (f"baked {frames} frames onto '{rig.name}' ({keys} keys) in {seconds:.2f} s; "
+        rig = baked.rig
+        message = (f"baked {frames} frames onto '{rig.name}' ({baked.keys} keys) in {seconds:.2f} s; "
                    f"{inferred} frames with inferred joints, {len(result.flagged_frames())} flagged, "
                    f"{len(result.skipped)} skipped")
-        for warning in fig.get("rig_warnings", []):
+        for warning in figure.rig_warnings(fig):
             self.report({"WARNING"}, f"rig '{rig.name}': {warning}")
         self.report({"WARNING"} if result.skipped else {"INFO"}, message)
 
     @reports_errors
     def execute(self, context):
-        fig = state.active(context.scene)
+        fig = figure.active(context.scene)
         start = time.perf_counter()
-        gen = state.series_steps(fig)
-        while True:
-            try:
-                next(gen)
-            except StopIteration as stop:
-                result = stop.value
-                break
-        keys, rig = _finish(context, fig, result)
-        self._summary(context, fig, result, keys, rig, time.perf_counter() - start)
+        result, baked = bake.solve_and_bake(context, bake.SeriesSettings.from_figure(fig), fig=fig)
+        self._summary(context, fig, result, baked, time.perf_counter() - start)
         return {"FINISHED"}
 
     def invoke(self, context, event):
         if context.window is None:
             return self.execute(context)
         try:
-            self._gen = state.series_steps(state.active(context.scene))
+            self._settings = bake.SeriesSettings.from_figure(figure.active(context.scene))
+            self._gen = bake.solve_steps(self._settings)
         except PhotoPoseError as exc:
             self.report({"ERROR"}, str(exc))
             return {"CANCELLED"}
@@ -118,13 +88,13 @@ class PHOTOPOSE_OT_bake_series(bpy.types.Operator):
                 stage, done, total = next(self._gen)
         except StopIteration as stop:
             self._end(context)
-            fig = state.active(context.scene)
+            fig = figure.active(context.scene)
             try:
-                keys, rig = _finish(context, fig, stop.value)
+                baked = bake.bake_solved(context, self._settings, stop.value, fig=fig)
             except PhotoPoseError as exc:
                 self.report({"ERROR"}, str(exc))
                 return {"CANCELLED"}
-            self._summary(context, fig, stop.value, keys, rig, time.perf_counter() - self._start)
+            self._summary(context, fig, stop.value, baked, time.perf_counter() - self._start)
             return {"FINISHED"}
         except PhotoPoseError as exc:
             self._end(context)
@@ -165,25 +135,25 @@ class PHOTOPOSE_OT_import_tracks(bpy.types.Operator):
     def execute(self, context):
         from ..core import keypoints
 
-        fig = state.active(context.scene)
-        photo = state.photo_of(fig)
+        fig = figure.active(context.scene)
+        photo = figure.photo_of(fig)
         clip = bpy.data.movieclips.get(self.clip)
         if clip is None:
             raise InputError(f"no movie clip named '{self.clip}'")
-        model = state.model_of(fig)
-        tracks, size = series_io.tracks_of(clip)
+        model = figure.model_of(fig)
+        tracks, size = series.tracks_of(clip)
         loaded = keypoints.from_tracks(model, tracks, image_size=size)
         width, height = (int(v) for v in photo.data.size)
         if size != (width, height):
             raise InputError(f"movie clip '{clip.name}' is {size[0]} x {size[1]} px, the photo is {width} x {height} px")
         for f, number in enumerate(loaded.frames):
-            state.check_on_photo(photo, model, loaded.points[f], f"clip frame {int(number)}: track")
+            single.check_on_photo(photo, model, loaded.points[f], f"clip frame {int(number)}: track")
         start = int(loaded.frames[0])
-        series_io.store(fig, loaded, start, 1)   # clip frames are scene frames
+        series.store(fig, loaded, start, 1)   # clip frames are scene frames
         fig.flags.clear()
-        state.sync_segments(fig)
-        series_io.place_markers(context, fig, model)
-        state.set_scale(fig)
+        figure.sync_segments(fig)
+        series.place_markers(context, fig, model)
+        single.set_scale(fig)
         for warning in loaded.warnings[:3]:
             self.report({"WARNING"}, warning)
         self.report({"INFO"}, f"{len(loaded)} frames from {len(tracks)} tracks of '{clip.name}'")
@@ -202,7 +172,7 @@ class PHOTOPOSE_OT_jump_to_flag(bpy.types.Operator):
         return figure_with(cls, context, lambda fig: len(fig.flags) > 0, "No flagged frames")
 
     def execute(self, context):
-        fig = state.active(context.scene)
+        fig = figure.active(context.scene)
         flag = fig.flags[min(max(fig.flag_index, 0), len(fig.flags) - 1)]
         context.scene.frame_set(flag.frame)
         return {"FINISHED"}
@@ -220,7 +190,7 @@ class PHOTOPOSE_OT_clear_overrides(bpy.types.Operator):
         return figure_with(cls, context, lambda fig: len(fig.overrides) > 0, "No overrides")
 
     def execute(self, context):
-        fig = state.active(context.scene)
+        fig = figure.active(context.scene)
         count = len(fig.overrides)
         fig.overrides.clear()
         self.report({"INFO"}, f"cleared {count} overrides; Solve & Bake again to use the automatic choices")
@@ -250,13 +220,13 @@ class PHOTOPOSE_OT_export_animation(bpy.types.Operator, ExportHelper):
 
     @reports_errors
     def execute(self, context):
-        fig = state.active(context.scene)
+        fig = figure.active(context.scene)
         path = bpy.path.ensure_ext(bpy.path.abspath(self.filepath), "." + self.kind.lower())
         rig = fig.rig
-        keyed = [frame for frames in series_io.anim.keyed_frames(rig).values() for frame in frames]
+        keyed = [frame for frames in anim.keyed_frames(rig).values() for frame in frames]
         if not keyed:
             raise InputError(f"rig '{rig.name}' has no keys to export: bake the series first")
-        series_io.export(context, rig, path, self.kind, int(min(keyed)), int(max(keyed)))
+        export.export(context, rig, path, self.kind, int(min(keyed)), int(max(keyed)))
         self.report({"INFO"}, f"exported {rig.name} frames {int(min(keyed))}-{int(max(keyed))} to {path}")
         return {"FINISHED"}
 

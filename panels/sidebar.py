@@ -1,9 +1,12 @@
 # SPDX-License-Identifier: GPL-3.0-or-later
-"""The 3D viewport sidebar tab "Photo Pose", top to bottom in workflow order."""
+"""The 3D viewport sidebar tab "Photo Pose": a parent panel (the photo) and one sub-panel per
+numbered step of the workflow, top to bottom, each folding on its own (``bl_parent_id``)."""
 
 from __future__ import annotations
 
 import bpy
+
+from ..bridge import figure
 
 
 class PHOTOPOSE_UL_segments(bpy.types.UIList):
@@ -58,147 +61,202 @@ class PHOTOPOSE_UL_flags(bpy.types.UIList):
         row.label(text=item.detail)
 
 
-class PHOTOPOSE_PT_main(bpy.types.Panel):
-    bl_idname = "PHOTOPOSE_PT_main"
-    bl_label = "Photo Pose"
+class _Sidebar:
     bl_space_type = "VIEW_3D"
     bl_region_type = "UI"
     bl_category = "Photo Pose"
 
+
+class PHOTOPOSE_PT_main(_Sidebar, bpy.types.Panel):
+    """Step 1, the photo; the steps below are its sub-panels."""
+
+    bl_idname = "PHOTOPOSE_PT_main"
+    bl_label = "Photo Pose"
+
     def draw(self, context):
         layout = self.layout
         settings = context.scene.photo_pose
-
         box = layout.box()
         box.label(text="1. Photo", icon="IMAGE_DATA")
         box.operator("photo_pose.add_photo", icon="FILEBROWSER")
         if len(settings.figures) > 1:
             box.template_list("PHOTOPOSE_UL_figures", "", settings, "figures", settings, "figure_index", rows=2)
-        if not len(settings.figures):
+        fig = figure.active_or_none(context.scene)
+        if fig is None:
             return
-        conf = settings.figures[min(max(settings.figure_index, 0), len(settings.figures) - 1)]
-        box.prop(conf, "photo", text="")
+        box.prop(fig, "photo", text="")
+        if fig.status:
+            layout.label(text=fig.status, icon="ERROR")
 
-        box = layout.box()
-        box.label(text="2. Model", icon="ARMATURE_DATA")
-        row = box.row(align=True)
-        row.prop(conf, "model", text="")
+
+class _Step(_Sidebar):
+    """A numbered step: a sub-panel of the main one, shown once there is a figure."""
+
+    bl_parent_id = "PHOTOPOSE_PT_main"
+    icon = "NONE"
+
+    @classmethod
+    def poll(cls, context):
+        return figure.active_or_none(context.scene) is not None
+
+    def draw_header(self, context):
+        self.layout.label(icon=self.icon)
+
+    def draw(self, context):
+        self.draw_step(self.layout, context.scene.photo_pose, figure.active(context.scene))
+
+
+class PHOTOPOSE_PT_model(_Step, bpy.types.Panel):
+    bl_idname = "PHOTOPOSE_PT_model"
+    bl_label = "2. Model"
+    icon = "ARMATURE_DATA"
+
+    def draw_step(self, layout, settings, fig):
+        row = layout.row(align=True)
+        row.prop(fig, "model", text="")
         row.operator("photo_pose.load_model", text="", icon="FILE_FOLDER")
 
-        box = layout.box()
-        box.label(text="3. Joints", icon="EMPTY_DATA")
-        row = box.row(align=True)
+
+class PHOTOPOSE_PT_joints(_Step, bpy.types.Panel):
+    bl_idname = "PHOTOPOSE_PT_joints"
+    bl_label = "3. Joints"
+    icon = "EMPTY_DATA"
+
+    def draw_step(self, layout, settings, fig):
+        row = layout.row(align=True)
         row.operator("photo_pose.place_joints", icon="RESTRICT_SELECT_OFF")
         row.operator("photo_pose.import_keypoints", icon="IMPORT")
         row.operator("photo_pose.import_tracks", text="", icon="TRACKER")
 
-        box = layout.box()
-        box.label(text="4. Near ends and lengths", icon="VIEW_PERSPECTIVE")
-        box.template_list("PHOTOPOSE_UL_segments", "", conf, "segments", conf, "segment_index", rows=4)
-        row = box.row(align=True)
-        row.operator("photo_pose.auto_near_ends", icon="AUTO")
-        prev = row.operator("photo_pose.ranked_near_ends", text="", icon="TRIA_LEFT")
-        prev.step = -1
-        nxt = row.operator("photo_pose.ranked_near_ends", text="", icon="TRIA_RIGHT")
-        nxt.step = 1
-        box.prop(settings, "show_ghost")
-        if conf.get("rank"):
-            box.label(text=f"Ranked choice {conf['rank']}")
 
-        box = layout.box()
-        box.label(text="5. Scale", icon="FULLSCREEN_ENTER")
-        box.prop(conf, "s", slider=False)
-        low = conf.get("s_min_value", 0.0)
+class PHOTOPOSE_PT_near_ends(_Step, bpy.types.Panel):
+    bl_idname = "PHOTOPOSE_PT_near_ends"
+    bl_label = "4. Near ends and lengths"
+    icon = "VIEW_PERSPECTIVE"
+
+    def draw_step(self, layout, settings, fig):
+        layout.template_list("PHOTOPOSE_UL_segments", "", fig, "segments", fig, "segment_index", rows=4)
+        row = layout.row(align=True)
+        row.operator("photo_pose.auto_near_ends", icon="AUTO")
+        row.operator("photo_pose.ranked_near_ends", text="", icon="TRIA_LEFT").step = -1
+        row.operator("photo_pose.ranked_near_ends", text="", icon="TRIA_RIGHT").step = 1
+        layout.prop(settings, "show_ghost")
+        if figure.rank(fig):
+            layout.label(text=f"Ranked choice {figure.rank(fig)}")
+
+
+class PHOTOPOSE_PT_scale(_Step, bpy.types.Panel):
+    bl_idname = "PHOTOPOSE_PT_scale"
+    bl_label = "5. Scale"
+    icon = "FULLSCREEN_ENTER"
+
+    def draw_step(self, layout, settings, fig):
+        layout.prop(fig, "s", slider=False)
+        low = figure.s_min(fig)
         if low:
-            box.label(text=f"s / s_min = {conf.s / low:.3f}   (s_min {low:.4g}, {conf.get('limiting', '')})")
-        row = box.row(align=True)
+            layout.label(text=f"s / s_min = {fig.s / low:.3f}   (s_min {low:.4g}, {figure.limiting(fig)})")
+        row = layout.row(align=True)
         row.operator("photo_pose.reset_scale", icon="LOOP_BACK")
         row.operator("photo_pose.scale_from_height", icon="EMPTY_SINGLE_ARROW")
-        row = box.row()
-        row.template_list("PHOTOPOSE_UL_constraints", "", conf, "constraints", conf, "constraint_index", rows=2)
+        row = layout.row()
+        row.template_list("PHOTOPOSE_UL_constraints", "", fig, "constraints", fig, "constraint_index", rows=2)
         col = row.column(align=True)
         col.operator("photo_pose.add_constraint", text="", icon="ADD")
         col.operator("photo_pose.remove_constraint", text="", icon="REMOVE")
-        box.operator("photo_pose.solve_scale", icon="VIEWZOOM")
-        for index, minimum in enumerate(conf.minima):
-            use = box.operator("photo_pose.use_minimum", text=f"s = {minimum.s:.5g}  (residual {minimum.residual:.2g})",
-                               depress=abs(minimum.s - conf.s) < 1e-6 * minimum.s)
+        layout.operator("photo_pose.solve_scale", icon="VIEWZOOM")
+        for index, minimum in enumerate(fig.minima):
+            use = layout.operator("photo_pose.use_minimum", text=f"s = {minimum.s:.5g}  (residual {minimum.residual:.2g})",
+                                  depress=abs(minimum.s - fig.s) < 1e-6 * minimum.s)
             use.index = index
 
-        box = layout.box()
-        box.label(text="6. Rig", icon="OUTLINER_OB_ARMATURE")
-        box.prop(conf, "height")
-        box.operator("photo_pose.create_rig", icon="ADD")
-        box.prop(conf, "rig", text="")
-        if conf.rig is not None and conf.rig.type == "ARMATURE":
-            PHOTOPOSE_PT_main.draw_map(box, conf)
 
-        if conf.get("series_frames"):
-            box = layout.box()
-            frames = len(conf["series_frames"])
-            box.label(text=f"7. Series: {frames} frames ({conf.series_format})", icon="RENDER_ANIMATION")
-            row = box.row(align=True)
-            row.prop(conf, "series_start")
-            row.prop(conf, "series_step")
-            box.prop(conf, "scale_policy")
-            if conf.scale_policy == "height":
-                box.prop(conf, "height_px")
-            row = box.row(align=True)
-            row.prop(conf, "continuity")
-            row.prop(conf, "smooth")
-            row = box.row(align=True)
-            row.prop(conf, "root_motion")
-            row.prop(conf, "ground")
-            box.operator("photo_pose.bake_series", icon="KEYINGSET")
-            if len(conf.flags):
-                box.label(text=f"{len(conf.flags)} flagged", icon="INFO")
-                box.template_list("PHOTOPOSE_UL_flags", "", conf, "flags", conf, "flag_index", rows=3)
-                box.operator("photo_pose.jump_to_flag", icon="TIME")
-            if len(conf.overrides):
-                row = box.row()
-                row.label(text=f"{len(conf.overrides)} set by hand", icon="HAND")
-                row.operator("photo_pose.clear_overrides", text="", icon="X")
-            row = box.row(align=True)
-            row.operator("photo_pose.export_animation", text="BVH", icon="EXPORT").kind = "BVH"
-            row.operator("photo_pose.export_animation", text="FBX", icon="EXPORT").kind = "FBX"
-        if conf.status:
-            layout.label(text=conf.status, icon="ERROR")
+class PHOTOPOSE_PT_rig(_Step, bpy.types.Panel):
+    bl_idname = "PHOTOPOSE_PT_rig"
+    bl_label = "6. Rig"
+    icon = "OUTLINER_OB_ARMATURE"
+
+    def draw_step(self, layout, settings, fig):
+        layout.prop(fig, "height")
+        layout.operator("photo_pose.create_rig", icon="ADD")
+        layout.prop(fig, "rig", text="")
+        if fig.rig is not None and fig.rig.type == "ARMATURE":
+            self.draw_map(layout, fig)
 
     @staticmethod
-    def draw_map(box, conf):
+    def draw_map(layout, fig):
         """Bone map of the chosen armature: a searchable bone per segment, the root, the lengths."""
-        row = box.row(align=True)
+        row = layout.row(align=True)
         row.operator("photo_pose.auto_map", icon="AUTO")
         row.operator("photo_pose.load_map", text="", icon="FILE_FOLDER")
         row.operator("photo_pose.save_map", text="", icon="FILE_TICK")
         row.operator("photo_pose.clear_map", text="", icon="X")
-        if not len(conf.bone_map):
-            box.label(text="Generated rig: no bone map needed" if conf.rig.get("photo_pose_model")
-                      else "Press Auto-Map to drive this armature", icon="INFO")
+        if not len(fig.bone_map):
+            layout.label(text="Generated rig: no bone map needed" if fig.rig.get("photo_pose_model")
+                         else "Press Auto-Map to drive this armature", icon="INFO")
             return
-        if conf.map_family:
-            box.label(text=f"Bone map: {conf.map_family.replace('_', ' ')}")
-        col = box.column(align=True)
-        col.prop_search(conf, "map_root", conf.rig.data, "bones", text="root")
-        for item in conf.bone_map:
-            col.prop_search(item, "bone", conf.rig.data, "bones", text=item.segment.replace("_", " "))
-        box.prop(conf, "lengths_from_rig")
-        box.label(text=f"Lengths: {conf.get('lengths_source', 'preset table')}", icon="DRIVER_DISTANCE")
-        for line in conf.get("rig_warnings", []):
-            box.label(text=line, icon="ERROR")
-        if conf.get("series_frames"):
-            box.operator("photo_pose.estimate_proportions", icon="DRIVER_DISTANCE")
-        estimate = conf.get("estimated_lengths")
+        if fig.map_family:
+            layout.label(text=f"Bone map: {fig.map_family.replace('_', ' ')}")
+        col = layout.column(align=True)
+        col.prop_search(fig, "map_root", fig.rig.data, "bones", text="root")
+        for item in fig.bone_map:
+            col.prop_search(item, "bone", fig.rig.data, "bones", text=item.segment.replace("_", " "))
+        layout.prop(fig, "lengths_from_rig")
+        layout.label(text=f"Lengths: {figure.lengths_source(fig) or 'preset table'}", icon="DRIVER_DISTANCE")
+        for line in figure.rig_warnings(fig):
+            layout.label(text=line, icon="ERROR")
+        if figure.series_length(fig):
+            layout.operator("photo_pose.estimate_proportions", icon="DRIVER_DISTANCE")
+        estimate = figure.estimated_lengths(fig)
         if estimate:
-            row = box.row(align=True)
+            row = layout.row(align=True)
             for text in ("Segment", "In use", "Subject"):
                 row.label(text=text)
-            for item in conf.segments:
-                row = box.row(align=True)
+            for item in fig.segments:
+                row = layout.row(align=True)
                 row.label(text=item.name.replace("_", " "))
                 row.label(text=f"{item.length:.3g}")
                 row.label(text=f"{estimate[item.name]:.3g}" if item.name in estimate else "-")
 
 
+class PHOTOPOSE_PT_series(_Step, bpy.types.Panel):
+    bl_idname = "PHOTOPOSE_PT_series"
+    bl_label = "7. Series"
+    icon = "RENDER_ANIMATION"
+
+    @classmethod
+    def poll(cls, context):
+        fig = figure.active_or_none(context.scene)
+        return fig is not None and figure.series_length(fig) > 0
+
+    def draw_step(self, layout, settings, fig):
+        layout.label(text=f"{figure.series_length(fig)} frames ({fig.series_format})")
+        row = layout.row(align=True)
+        row.prop(fig, "series_start")
+        row.prop(fig, "series_step")
+        layout.prop(fig, "scale_policy")
+        if fig.scale_policy == "height":
+            layout.prop(fig, "height_px")
+        row = layout.row(align=True)
+        row.prop(fig, "continuity")
+        row.prop(fig, "smooth")
+        row = layout.row(align=True)
+        row.prop(fig, "root_motion")
+        row.prop(fig, "ground")
+        layout.operator("photo_pose.bake_series", icon="KEYINGSET")
+        if len(fig.flags):
+            layout.label(text=f"{len(fig.flags)} flagged", icon="INFO")
+            layout.template_list("PHOTOPOSE_UL_flags", "", fig, "flags", fig, "flag_index", rows=3)
+            layout.operator("photo_pose.jump_to_flag", icon="TIME")
+        if len(fig.overrides):
+            row = layout.row()
+            row.label(text=f"{len(fig.overrides)} set by hand", icon="HAND")
+            row.operator("photo_pose.clear_overrides", text="", icon="X")
+        row = layout.row(align=True)
+        row.operator("photo_pose.export_animation", text="BVH", icon="EXPORT").kind = "BVH"
+        row.operator("photo_pose.export_animation", text="FBX", icon="EXPORT").kind = "FBX"
+
+
+# Parents before their sub-panels (registration order).
 classes = (PHOTOPOSE_UL_figures, PHOTOPOSE_UL_segments, PHOTOPOSE_UL_constraints, PHOTOPOSE_UL_flags,
-           PHOTOPOSE_PT_main)
+           PHOTOPOSE_PT_main, PHOTOPOSE_PT_model, PHOTOPOSE_PT_joints, PHOTOPOSE_PT_near_ends, PHOTOPOSE_PT_scale,
+           PHOTOPOSE_PT_rig, PHOTOPOSE_PT_series)

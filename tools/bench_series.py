@@ -36,7 +36,7 @@ import numpy as np  # noqa: E402
 harness.install_from_source(ROOT, work)
 keypoints = harness.submodule("core.keypoints")
 core_series = harness.submodule("core.series.sequence")
-series_io = harness.submodule("bridge.series")
+bake = harness.submodule("bridge.bake")
 rig_io = harness.submodule("bridge.rig")
 model = harness.submodule("core.model").load_model("taylor_human")
 
@@ -56,14 +56,14 @@ def timed(fn):
 
 
 t_solve, result = timed(lambda: core_series.reconstruct_series(model, pixels, numbers))
-t_targets, world = timed(lambda: series_io.targets(model, result, series_io.Stage(1.75)))
+t_targets, world = timed(lambda: bake.targets(model, result, bake.Stage(1.75)))
 frames = 1 + numbers
-t_bake, keys = timed(lambda: series_io.bake(rig, model, frames, world))
+t_bake, keys = timed(lambda: bake.bake(rig, model, frames, world))
 total = t_solve + t_targets + t_bake
 # memory on a second pass (tracemalloc slows numpy down, so it stays out of the timings)
 tracemalloc.start()
 again = core_series.reconstruct_series(model, pixels, numbers)
-series_io.bake(rig, model, frames, series_io.targets(model, again, series_io.Stage(1.75)))
+bake.bake(rig, model, frames, bake.targets(model, again, bake.Stage(1.75)))
 _, peak = tracemalloc.get_traced_memory()
 tracemalloc.stop()
 print(f"Blender {bpy.app.version_string}: {args.frames} frames -> keyed {len(model.tree)}-bone rig ({keys} keys)")
@@ -76,7 +76,7 @@ print(f"  peak Python/numpy memory (tracemalloc, second pass): {peak / 2**20:.0f
 
 # keyframe_insert per frame vs the bulk write, on the same first frames
 n = min(args.insert_frames, args.frames)
-chain = series_io.chain_of(rig, model)
+chain = bake.chain_of(rig, model)
 posing = harness.submodule("core.rigging.posing")
 inverse = np.array(rig.matrix_world.inverted())
 local = world[:n] @ inverse[:3, :3].T + inverse[:3, 3]
@@ -94,7 +94,7 @@ for f in range(n):
             pb.keyframe_insert("location", frame=f + 1, group=name)
 t_insert = time.perf_counter() - start
 fast_rig = rig_io.create_rig(bpy.context, model, 1.75, "BulkRig")
-t_bulk, _ = timed(lambda: series_io.bake(fast_rig, model, frames[:n], world[:n]))
+t_bulk, _ = timed(lambda: bake.bake(fast_rig, model, frames[:n], world[:n]))
 print(f"{n} frames: keyframe_insert per frame {t_insert:.3f} s, bulk bake {t_bulk:.3f} s "
       f"(ratio {t_insert / t_bulk:.0f}x)")
 print(f"  command: {os.path.basename(sys.executable)} tools/bench_series.py --frames {args.frames}")

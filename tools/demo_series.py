@@ -42,7 +42,7 @@ cli = submodule("cli")
 from bench import evaluate  # noqa: E402  (the repository's evaluation code: not in the zip)
 keypoints = submodule("core.keypoints")
 core_series = submodule("core.series.sequence")
-series_io = submodule("bridge.series")
+bake = submodule("bridge.bake")
 model = submodule("core.model").load_model("taylor_human")
 
 # ------------------------------------------------------------------ 1. the batch command
@@ -94,8 +94,8 @@ print(f"  flagged frames: {len(result.flagged_frames())} "
       f"({sum(f.kind == 'flip' for f in result.flags)} near-end flips)")
 
 # ------------------------------------------------------------------ 3. overlays: the keyed rig back on the photos
-stage = series_io.Stage(1.75)
-expected = series_io.targets(model, result, stage)
+stage = bake.Stage(1.75)
+expected = bake.targets(model, result, stage)
 k = 1.75 / model.figure_height
 mapped = k * np.stack([result.joints[..., 0], -result.joints[..., 2], result.joints[..., 1]], -1)
 offset = (expected - mapped)[0, 0]          # the stage's constant shift

@@ -10,7 +10,6 @@ the shapes accepted.
 
 from __future__ import annotations
 
-from typing import Any
 
 from ..errors import InputError
 from ..solve.solver import MAX_COORDINATE

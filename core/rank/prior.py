@@ -15,6 +15,7 @@ from functools import lru_cache
 
 import numpy as np
 
+from ..vectors import unit
 from ..errors import ModelError
 from ..model import TORSO_DIRECTIONS, Model
 
@@ -22,9 +23,6 @@ from ..model import TORSO_DIRECTIONS, Model
 CONTINUITY_WEIGHT = 2.0
 _EPS = 1e-12
 
-
-def _unit(v: np.ndarray) -> np.ndarray:
-    return v / np.maximum(np.linalg.norm(v, axis=-1, keepdims=True), _EPS)
 
 
 @dataclass(frozen=True)
@@ -254,8 +252,8 @@ def term_dependencies(model: Model, with_previous: bool = False) -> tuple[np.nda
 def continuity_terms(model: Model, poses: np.ndarray, previous: np.ndarray) -> np.ndarray:
     """Per tree segment: ``CONTINUITY_WEIGHT x (1 - cos)`` to ``previous``'s direction / S."""
     a, b = model.seg_a, model.seg_b
-    d = _unit(poses[..., b, :] - poses[..., a, :])
-    p = _unit(previous[..., b, :] - previous[..., a, :])
+    d = unit(poses[..., b, :] - poses[..., a, :])
+    p = unit(previous[..., b, :] - previous[..., a, :])
     return CONTINUITY_WEIGHT * (1 - (d * p).sum(-1)) / len(a)
 
 

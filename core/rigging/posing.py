@@ -26,6 +26,7 @@ from typing import TYPE_CHECKING, Mapping, Sequence
 
 import numpy as np
 
+from ..vectors import unit
 from ..errors import InputError
 from ..model import Model
 
@@ -76,14 +77,11 @@ class Chain:
                 raise InputError(f"chain: bone '{self.names[b]}' must come after its parent")
 
 
-def _unit(v: np.ndarray) -> np.ndarray:
-    return v / np.maximum(np.linalg.norm(v, axis=-1, keepdims=True), _EPS)
-
 
 def _frames(primary: np.ndarray, secondary: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """Orthonormal frames ``(..., 3, 3)`` (columns x, y, z) with y along ``primary`` and x
     toward ``secondary``; and a mask of where ``secondary`` is usable."""
-    y = _unit(primary)
+    y = unit(primary)
     x = secondary - (secondary * y).sum(-1, keepdims=True) * y
     norm = np.linalg.norm(x, axis=-1)
     ok = norm > 1e-6 * np.maximum(np.linalg.norm(secondary, axis=-1), _EPS)
@@ -106,7 +104,7 @@ def _swing(frm: np.ndarray, to: np.ndarray) -> np.ndarray:
     opposite = c < -1 + 1e-9
     if opposite.any():
         helper = np.where(np.abs(frm[..., :1]) < 0.9, np.array([1.0, 0, 0]), np.array([0, 1.0, 0]))
-        n = _unit(np.cross(frm, helper))
+        n = unit(np.cross(frm, helper))
         half = 2 * n[..., :, None] * n[..., None, :] - eye
         out = np.where(opposite[..., None, None], half, out)
     return out
@@ -129,7 +127,7 @@ def quaternions(rotations: np.ndarray) -> np.ndarray:
                      1 - m[..., 0, 0] + m[..., 1, 1] - m[..., 2, 2], 1 - m[..., 0, 0] - m[..., 1, 1] + m[..., 2, 2]], -1)
     best = diag.argmax(-1)
     q = np.take_along_axis(cand, best[..., None, None], -2)[..., 0, :]
-    q = _unit(q)
+    q = unit(q)
     return np.where(q[..., :1] < 0, -q, q)
 
 
@@ -181,7 +179,7 @@ def solve(chain: Chain, targets: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
             f = int(np.flatnonzero(np.linalg.norm(direction, axis=-1) < _EPS)[0])
             raise InputError(f"frame {f}: bone '{chain.names[b]}' has its head and tail targets on one point")
         rest_axis = chain.rest_dir[b] if mode == FRAME else rest_rot[b][:, 1]
-        rotation = _swing(_unit(carried @ (rest_rot[b].T @ _unit(rest_axis))), _unit(direction)) @ carried
+        rotation = _swing(unit(carried @ (rest_rot[b].T @ unit(rest_axis))), unit(direction)) @ carried
         if chain.ref_a[b] >= 0:
             rest_frame, rest_ok = _frames(rest_axis, chain.rest_ref[b])
             if rest_ok:
@@ -218,7 +216,7 @@ def pose_matrices(chain: Chain, quats: np.ndarray, locs: np.ndarray) -> np.ndarr
     """Forward kinematics: armature-space pose matrices ``(F, B, 4, 4)`` of bones posed by
     bases ``quats``/``locs`` (Blender's ``pose_bone.matrix``); the inverse check of :func:`solve`."""
     frames, count = quats.shape[:2]
-    w, x, y, z = np.moveaxis(_unit(quats), -1, 0)
+    w, x, y, z = np.moveaxis(unit(quats), -1, 0)
     rot = np.stack([
         np.stack([1 - 2 * (y * y + z * z), 2 * (x * y - w * z), 2 * (x * z + w * y)], -1),
         np.stack([2 * (x * y + w * z), 1 - 2 * (x * x + z * z), 2 * (y * z - w * x)], -1),

@@ -26,6 +26,7 @@ from typing import Any, Iterator, Mapping
 import numpy as np
 
 from .dynprog import viterbi
+from .progress import run
 from ..errors import InferenceError, InputError, ScaleError
 from ..model import Model
 from ..rank.prior import CONTINUITY_WEIGHT
@@ -277,10 +278,6 @@ def choose_near(model: Model, plane: np.ndarray, s: np.ndarray, frames: np.ndarr
     return near, scores, sweeps
 
 
-def _project(model: Model, pose: np.ndarray, s: float, aspect: float) -> np.ndarray:
-    return solver.reproject(model, pose[None], s, aspect)[0]
-
-
 def _usable(model: Model, plane: np.ndarray) -> np.ndarray:
     """Frames with at least one segment of non-zero image length seen."""
     d2 = solver.squared_extents(model, plane)
@@ -342,13 +339,9 @@ def steps(model: Model, pixels: np.ndarray, frames: np.ndarray | None = None, s:
     lost: list[int] = []
     for i, f in enumerate(incomplete):
         try:
-            pose, near_f, inferred[f] = occlusion.infer_frame(model, pixels[f], scale[f], value[f], aspect,
-                                                              int(frames[f]))
-            seen = solver.image_plane(model, _project(model, pose, scale[f], aspect)[None], aspect)
-            ranked = ranking.rank(model, seen[0], scale[f], top=1)
-            start = np.where(fixed[f], value[f], ranked.near[0])
-            pose, _, _ = occlusion.infer_frame(model, pixels[f], scale[f], start, aspect, int(frames[f]))
-            completed[f] = solver.image_plane(model, _project(model, pose, scale[f], aspect)[None], aspect)[0]
+            pose, _, inferred[f], _ = occlusion.infer_ranked(model, pixels[f], scale[f], value[f], aspect,
+                                                             int(frames[f]), fixed=fixed[f])
+            completed[f] = solver.image_plane(model, solver.reproject(model, pose[None], scale[f], aspect), aspect)[0]
         except InferenceError as error:
             lost.append(f)
             skipped.append(Flag(int(frames[f]), "skipped", f"{error}; frame skipped"))
@@ -382,12 +375,7 @@ def steps(model: Model, pixels: np.ndarray, frames: np.ndarray | None = None, s:
 def reconstruct_series(model: Model, pixels: np.ndarray, frames: np.ndarray | None = None,
                        **options: Any) -> Series:
     """:func:`steps` run to the end."""
-    gen = steps(model, pixels, frames, **options)
-    while True:
-        try:
-            next(gen)
-        except StopIteration as stop:
-            return stop.value
+    return run(steps(model, pixels, frames, **options))
 
 
 def _flags(model: Model, frames: np.ndarray, plane: np.ndarray, s: np.ndarray, near: np.ndarray,

@@ -24,9 +24,11 @@ from functools import lru_cache
 
 import numpy as np
 
+from ..vectors import unit
 from ..errors import InferenceError
 from ..model import Model
 from ..rank.prior import penalty, torso_frame
+from ..rank import ranking
 from . import solver
 
 DEPTH_STEPS = 41
@@ -85,11 +87,23 @@ def _oriented(model: Model, k: int, start: int) -> float:
     return 1.0 if model.seg_a[k] == start else -1.0
 
 
-def _unit(v: np.ndarray) -> np.ndarray:
-    return v / np.maximum(np.linalg.norm(v, axis=-1, keepdims=True), 1e-12)
-
 
 _DOWN = np.array([0.0, -1.0, 0.0])
+
+
+def infer_ranked(model: Model, pixels: np.ndarray, s: float, near: np.ndarray, aspect: float = 1.0,
+                 frame: int = 0, fixed: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray, np.ndarray, float]:
+    """Infer the hidden joints from ``near``, rank the near ends with the inferred joints fixed in the
+    image, then infer again from the top choice (segments ``fixed`` keep ``near``).
+
+    Returns ``(pose (J, 3), near (S,), inferred (J,), the top choice's penalty)``; ``inferred`` is the
+    first inference's.  Raises :class:`InferenceError` as :func:`infer_frame` does."""
+    pose, _, inferred = infer_frame(model, pixels, s, near, aspect, frame)
+    seen = solver.image_plane(model, solver.reproject(model, pose[None], s, aspect), aspect)
+    ranked = ranking.rank(model, seen[0], s, top=1)
+    start = ranked.near[0] if fixed is None else np.where(fixed, near, ranked.near[0])
+    pose, near_f, _ = infer_frame(model, pixels, s, start, aspect, frame)
+    return pose, near_f, inferred, float(ranked.scores[0])
 
 
 def infer_frame(model: Model, pixels: np.ndarray, s: float, near: np.ndarray,
@@ -216,7 +230,7 @@ def _middle(model, topo, j, filled, dz, s, aspect):
     along = (dist ** 2 + l1 ** 2 - l2 ** 2) / (2 * dist)
     radius = np.sqrt(np.maximum(l1 ** 2 - along ** 2, 0.0))
     helper = np.where(np.abs(ax[:, 2:3]) < 0.9, [[0.0, 0.0, 1.0]], [[1.0, 0.0, 0.0]])
-    e1 = _unit(np.cross(ax, helper))
+    e1 = unit(np.cross(ax, helper))
     e2 = np.cross(ax, e1)
     Pj = Pp + along[:, None] * ax + radius[:, None] * (np.cos(theta)[:, None] * e1 + np.sin(theta)[:, None] * e2)
     count = len(Pj)
@@ -246,7 +260,7 @@ def _end(model, topo, j, filled, dz, s, aspect):
             if np.isfinite(candidate).all():
                 direction = candidate
     if direction is None and topo.via[p] >= 0:
-        direction = _unit(pose[p] - pose[topo.parent[p]])
+        direction = unit(pose[p] - pose[topo.parent[p]])
     if direction is None:
         direction = _DOWN
     Pj = pose[p] + model.lengths[k] * direction

@@ -148,15 +148,13 @@ def reconstruct(model: Model, points: np.ndarray | Sequence, s: Any = "min",
             scores[idx] = best_scores
         joints[idx] = solver.solve(model, plane[idx], scale[idx], near_b[idx])
     for f in np.flatnonzero(~complete):
-        pose, near_f, inferred[f] = occlusion.infer_frame(model, pixels[f], scale[f], near_b[f], aspect, f)
-        if auto:
-            # rank the near ends with the inferred joints fixed in the image, then infer again
-            seen = solver.image_plane(model, _project(model, pose, scale[f], aspect)[None], aspect)
-            ranked = ranking.rank(model, seen[0], scale[f], top=1)
-            pose, near_f, _ = occlusion.infer_frame(model, pixels[f], scale[f], ranked.near[0], aspect, f)
+        if auto:  # rank the near ends with the inferred joints fixed in the image, then infer again
+            pose, near_f, inferred[f], score = occlusion.infer_ranked(model, pixels[f], scale[f], near_b[f], aspect, f)
             if scores is None:
                 scores = np.full(frames, np.nan)
-            scores[f] = ranked.scores[0]
+            scores[f] = score
+        else:
+            pose, near_f, inferred[f] = occlusion.infer_frame(model, pixels[f], scale[f], near_b[f], aspect, f)
         joints[f], near_b[f] = pose, near_f
     return Reconstruction(model, joints, scale, low, limiting, near_b, inferred, scores)
 
@@ -186,7 +184,3 @@ def _perspective(model: Model, pixels: np.ndarray, plane: np.ndarray, s: Any, sc
     return Reconstruction(model, joints, scale, low, limiting, near_b,
                           np.zeros((frames, len(model.joints)), bool), scores, float(focal))
 
-
-def _project(model: Model, pose: np.ndarray, s: float, aspect: float) -> np.ndarray:
-    n = len(model.observed)
-    return np.column_stack([pose[:n, 0] * s / aspect, -pose[:n, 1] * s])

@@ -31,13 +31,13 @@ import numpy as np  # noqa: E402
 from mathutils import Vector  # noqa: E402
 
 out: dict = {"blender": bpy.app.version_string, "install": harness.install(zip_path, os.path.join(work, "user"))}
-state = harness.submodule("bridge.state")
 rig_io = harness.submodule("bridge.rig")
 bonemap_io = harness.submodule("bridge.bonemap")
 core_model = harness.submodule("core.model")
 core_series = harness.submodule("core.series.sequence")
 keypoints = harness.submodule("core.keypoints")
-series_io = harness.submodule("bridge.series")
+bake = harness.submodule("bridge.bake")
+single = harness.submodule("bridge.single")
 cli = harness.submodule("cli")
 model = core_model.load_model("taylor_human")
 scene = bpy.context.scene
@@ -124,7 +124,7 @@ def errors(rig) -> tuple[float, float]:
     """Worst direction error (degrees) of the mapped bones and worst joint position error of
     their heads/tails (fraction of the figure's height), against the reconstruction."""
     bpy.context.view_layer.update()
-    m, world = state.world_targets(fig)
+    m, world = single.world_targets(fig)
     worst_deg, worst_pos = 0.0, 0.0
     for item in fig.bone_map:
         if not item.bone:
@@ -238,7 +238,7 @@ for key, rig, source in (("mixamo", mixamo, preset), ("rigify_generated", rigify
         m = model.with_lengths(lengths)
         loaded = keypoints.load(walk, model=m, min_confidence=0.1)
         result = core_series.reconstruct_series(m, loaded.points, loaded.frames)
-        world = series_io.targets(m, result, series_io.Stage(height))
+        world = bake.targets(m, result, bake.Stage(height))
         frames = 1 + (result.frames - result.frames[0])
         worst_deg, worst_pos = 0.0, 0.0
         for i in range(0, len(frames), 5):

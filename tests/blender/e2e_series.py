@@ -34,8 +34,8 @@ report: dict = {"version": bpy.app.version_string}
 report["install"] = install(zip_path, user_dir)
 cli = submodule("cli")
 anim = submodule("bridge.anim")
-series_io = submodule("bridge.series")
-state = submodule("bridge.state")
+bake = submodule("bridge.bake")
+series = submodule("bridge.series")
 core_model = submodule("core.model")
 core_series = submodule("core.series.sequence")
 keypoints = submodule("core.keypoints")
@@ -58,8 +58,8 @@ def keys_of(rig) -> dict:
 def bone_direction_error(rig, frames, result, every=6) -> float:
     """Largest angle (degrees) between a posed bone and its reconstructed segment, over frames."""
     worst = 0.0
-    stage = series_io.Stage(1.75)
-    world = series_io.targets(model, result, stage)
+    stage = bake.Stage(1.75)
+    world = bake.targets(model, result, stage)
     for i in range(0, len(frames), every):
         bpy.context.scene.frame_set(int(frames[i]))
         for k, seg in enumerate(model.tree):
@@ -248,7 +248,7 @@ ui["import"] = run(bpy.ops.photo_pose.import_keypoints, directory=sample_dir, fo
 ui["frame_range"] = [scene.frame_start, scene.frame_end]
 photo = fig.photo
 photo_io = submodule("bridge.photo")
-numbers, pixels, _ = series_io.stored(fig, model)
+numbers, pixels, _ = series.stored(fig, model)
 scene.frame_set(11)
 markers = photo_io.markers(photo)
 errors = [np.hypot(*(np.array(photo_io.local_to_pixel(photo, m.location)) - pixels[10, model.observed.index(j)]))
@@ -280,7 +280,7 @@ ui["exported"] = [os.path.isfile(os.path.join(out_dir, n)) for n in ("ui.bvh", "
 # bad series input leaves the scene alone
 before = scene_state()
 ui["bad_import"] = run(bpy.ops.photo_pose.import_keypoints, directory=bad, format="openpose")
-ui["bad_import_unchanged"] = scene_state() == before and len(series_io.stored(fig, model)[0]) == len(numbers)
+ui["bad_import_unchanged"] = scene_state() == before and len(series.stored(fig, model)[0]) == len(numbers)
 ui["jump"] = run(bpy.ops.photo_pose.jump_to_flag)
 # a gap in the keypoint numbering: scene frames without keypoints hide the markers
 gap = os.path.join(out_dir, "gap")
@@ -309,7 +309,7 @@ for f in files[:3]:
         dst.write(src.read())
 before = scene_state()
 ui["count_mismatch"] = run(bpy.ops.photo_pose.import_keypoints, directory=few, format="openpose")
-ui["count_mismatch_unchanged"] = scene_state() == before and len(series_io.stored(fig, model)[0]) == len(numbers)
+ui["count_mismatch_unchanged"] = scene_state() == before and len(series.stored(fig, model)[0]) == len(numbers)
 # Movie Clip tracks named after joints become the series (a second figure on a single photo)
 clip = bpy.data.movieclips.load(first_png)
 for j, joint in enumerate(model.observed):
@@ -322,7 +322,7 @@ track = clip.tracking.tracks.new(name="tail_tip", frame=1)   # not a joint: a wa
 run(bpy.ops.photo_pose.add_photo, filepath=first_png)
 fig2 = scene.photo_pose.figures[scene.photo_pose.figure_index]
 ui["tracks"] = run(bpy.ops.photo_pose.import_tracks, clip=clip.name)
-n2, p2, _ = series_io.stored(fig2, model)
+n2, p2, _ = series.stored(fig2, model)
 ui["tracks_frames"] = n2.tolist()
 ui["tracks_pixel_error"] = float(np.nanmax(np.abs(p2 - pixels[:5])))
 ui["no_clip"] = run(bpy.ops.photo_pose.import_tracks, clip="Nope")
@@ -369,7 +369,7 @@ scene.frame_set(31)
 markers = photo_io.markers(fig.photo)
 errors = [np.hypot(*(np.array(photo_io.local_to_pixel(fig.photo, m.location)) - pixels[30, model.observed.index(j)]))
           for j, m in markers.items()]
-ui["reload"] = {"frames": len(series_io.stored(fig, model)[0]), "marker_error_px": float(max(errors)),
+ui["reload"] = {"frames": len(series.stored(fig, model)[0]), "marker_error_px": float(max(errors)),
                 "overrides": len(fig.overrides), "keys": sorted({len(v) for v in keys_of(fig.rig).values()})}
 report["ui"] = ui
 

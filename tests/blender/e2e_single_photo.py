@@ -53,6 +53,7 @@ out["scene_camera"] = scene.camera == conf.camera and conf.camera.data.type == "
 out["import"] = call(bpy.ops.photo_pose.import_keypoints, filepath=sample)
 
 photo_io = harness.submodule("bridge.photo")
+single = harness.submodule("bridge.single")
 markers = photo_io.markers(conf.photo)
 model = core_model.load_model("taylor_human")
 pixels = core_rec.parse_points(model, doc["points"])
@@ -173,7 +174,7 @@ item = conf.segments["left_forearm"]
 item.length = 16.0
 out["edited_status"] = conf.status
 core_edited = model.with_lengths({"left_forearm": 16.0})
-in_scene = harness.submodule("bridge.state").solve(conf)
+in_scene = single.solve(conf)
 result = core_rec.reconstruct(core_edited, pixels, s=float(in_scene.s[0]),  # s just above s_min: same s
                               near=np.array([i.near_b for i in conf.segments]))
 out["edited_solve_matches"] = bool(np.allclose(in_scene.joints, result.joints, atol=1e-3))  # float32 markers
@@ -197,15 +198,14 @@ conf.minima.clear()
 conf.constraints.clear()
 
 # The flip ghost: only the flipped forearm (elbow -> hand) would move.
-st = harness.submodule("bridge.state")
 conf.segment_index = [item.name for item in conf.segments].index("left_forearm")
-ghost = st.ghost_lines(conf)
+ghost = single.ghost_lines(conf)
 hand_now = rig_joints()["left_hand"]
 out["ghost"] = {"lines": len(ghost),
                 "hand_moves": min((p1 - hand_now).length for _, p1 in ghost) > 1e-4 if ghost else False,
                 "elbow_stays": all((p0 - rig_joints()["left_elbow"]).length < 1e-4 for p0, _ in ghost)}
 conf.segment_index = [item.name for item in conf.segments].index("spine")
-out["ghost_spine_lines"] = len(st.ghost_lines(conf))
+out["ghost_spine_lines"] = len(single.ghost_lines(conf))
 
 # A second photo is a second figure; the first keeps its markers, scale and pose.
 first_pose = {n: p.copy() for n, p in rig_joints().items()}

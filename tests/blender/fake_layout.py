@@ -69,12 +69,33 @@ class FakeLayout:
         self.calls.append(("list", listtype))
 
 
+def _fake_self(panel_cls, calls: list):
+    """An instance-like stand-in for ``panel_cls``: the methods and attributes of its module's classes
+    (its mixins too; not bpy's), with a :class:`FakeLayout` as ``layout``."""
+    namespace: dict = {}
+    for klass in reversed(panel_cls.__mro__):
+        if klass.__module__ == panel_cls.__module__:
+            namespace.update({k: v for k, v in vars(klass).items() if not k.startswith("__")})
+    namespace["layout"] = FakeLayout(calls)
+    return type("_Self", (), namespace)()
+
+
+def sub_panels(panel_cls) -> list:
+    """The registered panels whose ``bl_parent_id`` is ``panel_cls``, in registration order."""
+    return [cls for cls in bpy.types.Panel.__subclasses__()
+            if getattr(cls, "bl_parent_id", "") == panel_cls.bl_idname and getattr(cls, "is_registered", False)]
+
+
 def draw_panel(panel_cls) -> list:
-    """Run ``panel_cls.draw`` against the current context; return the calls it made."""
+    """Run ``panel_cls.draw`` against the current context, then every sub-panel whose ``poll``
+    passes (headers too), as Blender would; return the calls they made."""
     calls: list = []
-
-    class _Self:
-        layout = FakeLayout(calls)
-
-    panel_cls.draw(_Self(), bpy.context)
+    this = _fake_self(panel_cls, calls)
+    if hasattr(panel_cls, "draw_header"):
+        this.draw_header(bpy.context)
+    panel_cls.draw(this, bpy.context)
+    for child in sub_panels(panel_cls):
+        if not hasattr(child, "poll") or child.poll(bpy.context):
+            calls.append(("panel", child.bl_idname))
+            calls += draw_panel(child)
     return calls

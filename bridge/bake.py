@@ -1,0 +1,256 @@
+# SPDX-License-Identifier: GPL-3.0-or-later
+"""Baking a photo series: one pipeline for the panel and the batch command.
+
+:class:`SeriesSettings` holds everything a series solve and bake needs, filled either from a
+figure (:meth:`SeriesSettings.from_figure`, the panel) or by the batch command from its options.
+:func:`solve_steps` solves it (a generator of progress; nothing in the scene changes),
+:func:`bake_solved` writes a solved series into the scene (the rig, its keys and, for a figure,
+the photo's scale, the per-frame choices and the flags), and :func:`solve_and_bake` runs both.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import Any, Callable, Iterator, Mapping
+
+import bpy
+import numpy as np
+
+from ..core.model import Model
+from ..core.rigging import posing
+from ..core.series import sequence as core_series
+from ..core.series import smoothing
+from ..core.series.progress import run
+from ..core.series.sequence import Series
+from . import anim
+from . import bonemap as bonemap_io
+from . import figure
+from . import photo as photo_io
+from . import rig as rig_io
+from . import series
+from . import single
+
+
+# ------------------------------------------------------------------ world targets
+@dataclass(frozen=True)
+class Stage:
+    """Where reconstructed joints go in the world.
+
+    With a ``photo`` they sit in front of it as for a single photo (each joint on
+    the ray through its pixel, sized for the photo's current scale).  Without one
+    (the batch command), the camera looks along +Y: camera x -> world X,
+    camera y -> world Z, toward the camera -> -Y, in metres for ``height_m``.
+    """
+
+    height_m: float
+    photo: Any = None
+    depth: float = 0.0
+    root_motion: bool = True
+    ground: float | None = None
+
+
+def targets(model: Model, result: Series, stage: Stage) -> np.ndarray:
+    """World positions ``(F, J, 3)`` of the series' joints on ``stage``."""
+    joints = result.joints
+    s = result.s[:, None]
+    root = model.joint_index(model.root)
+    if stage.photo is not None:
+        width, height = photo_io.image_size(stage.photo)
+        longer = float(max(width, height))
+        local = np.stack([(s * joints[..., 0] - width / 2) / longer,
+                          (s * joints[..., 1] + height / 2) / longer,
+                          s * joints[..., 2] / longer + stage.depth], -1)
+        matrix = np.array(stage.photo.matrix_world)
+        world = local @ matrix[:3, :3].T + matrix[:3, 3]
+    else:
+        k = stage.height_m / model.figure_height
+        world = k * np.stack([joints[..., 0], -joints[..., 2], joints[..., 1]], -1)
+        world -= world[:1, root] * np.array([1.0, 1.0, 0.0])       # first frame's root over the origin
+        world[..., 2] -= world[0, :, 2].min()                         # first frame's lowest joint on z = 0
+    if not stage.root_motion:
+        world -= (world[:, root:root + 1] - world[:1, root:root + 1])
+    if stage.ground is not None:
+        world[..., 2] += stage.ground - world[..., 2].min(axis=1, keepdims=True)
+    return world
+
+
+def chain_of(rig: bpy.types.Object, model: Model, bone_map: Any = None) -> posing.Chain:
+    """The :class:`core.posing.Chain` of a generated rig of ``model``, or of any armature
+    driven through ``bone_map`` (a :class:`core.bonemap.BoneMap`)."""
+    if bone_map is not None:
+        return bonemap_io.chain(rig, model, bone_map)
+    rig_io.check_rig(rig, model)
+    bones = rig.data.bones
+    rest = np.array([np.array(bones[seg.name].matrix_local) for seg in model.tree])
+    connected = np.array([bones[seg.name].use_connect for seg in model.tree])
+    rest_joints = np.zeros((len(model.joints), 3))
+    for k, seg in enumerate(model.tree):
+        rest_joints[model.seg_a[k]] = np.array(bones[seg.name].head_local)
+        rest_joints[model.seg_b[k]] = np.array(bones[seg.name].tail_local)
+    return posing.model_chain(model, rest, rest_joints, connected)
+
+
+def bake_steps(rig: bpy.types.Object, model: Model, frames: np.ndarray, world: np.ndarray,
+               smooth: float = 0.0, bone_map: Any = None) -> Iterator[tuple[str, int, int]]:
+    """Generator: pose ``rig`` at scene ``frames`` from world targets ``(F, J, 3)`` and key it.
+
+    With a ``bone_map`` any armature is driven: its mapped and root bones are keyed,
+    the bones between them are set to their rest pose relative to their parents.
+    Yields ``(stage, done, total)``; the scene changes only in the last step.
+    Returns the number of keys written.
+    """
+    if smooth:
+        world = smoothing.gaussian(world, frames, smooth)
+    chain = chain_of(rig, model, bone_map)
+    if bone_map is not None:
+        bonemap_io.use_fk(rig, bone_map)  # a Rigify rig's limbs follow the FK controls keyed here
+    inverse = np.array(rig.matrix_world.inverted())
+    local = world @ inverse[:3, :3].T + inverse[:3, 3]
+    yield "pose", 0, len(frames)
+    quats, locs = posing.solve(chain, local)
+    quats = posing.continuous(quats)
+    yield "pose", len(frames), len(frames)
+    curves, columns = [], []
+    for b, name in enumerate(chain.names):
+        if chain.mode[b] == posing.PASSIVE:
+            continue
+        path = f'pose.bones["{bpy.utils.escape_identifier(name)}"]'
+        for i in range(4):
+            curves.append(anim.Curve(path + ".rotation_quaternion", i, name))
+            columns.append(quats[:, b, i])
+        if not chain.connected[b]:
+            for i in range(3):
+                curves.append(anim.Curve(path + ".location", i, name))
+                columns.append(locs[:, b, i])
+    pose_bones = rig.pose.bones
+    for b, name in enumerate(chain.names):
+        pose_bones[name].rotation_mode = "QUATERNION"
+        if chain.mode[b] == posing.PASSIVE:
+            pose_bones[name].rotation_quaternion = (1.0, 0.0, 0.0, 0.0)
+            pose_bones[name].location = (0.0, 0.0, 0.0)
+            pose_bones[name].scale = (1.0, 1.0, 1.0)
+    if bone_map is None:
+        for pose_bone in pose_bones:
+            pose_bone.rotation_mode = "QUATERNION"
+    keys = anim.write(rig, curves, frames, np.stack(columns, -1), f"{rig.name}Action")
+    yield "keys", len(frames), len(frames)
+    return keys
+
+
+def bake(rig: bpy.types.Object, model: Model, frames: np.ndarray, world: np.ndarray,
+         smooth: float = 0.0, bone_map: Any = None) -> int:
+    """:func:`bake_steps` run to the end."""
+    return run(bake_steps(rig, model, frames, world, smooth, bone_map))
+
+
+# ------------------------------------------------------------------ the series pipeline
+@dataclass(frozen=True)
+class SeriesSettings:
+    """Everything one series solve and bake reads: the keypoints, the solve's options and where
+    the keys go.  Filled from a figure (:meth:`from_figure`) or by the batch command."""
+
+    model: Model
+    numbers: np.ndarray                 #: keypoint frame numbers (F,)
+    pixels: np.ndarray                  #: (F, n_observed, 2), NaN for missing
+    confidence: np.ndarray              #: (F, n_observed)
+    scale: Any = "min"                  #: a :func:`core.series.sequence.steps` scale policy
+    continuity: float = 1.0
+    smooth: float = 0.0                 #: Gaussian sigma over time, frames
+    root_motion: bool = True
+    ground: bool = False
+    frame_start: int = 1                #: scene frame of the first keypoint frame
+    frame_step: int = 1                 #: scene frames per keypoint frame
+    height_m: float = 1.75              #: a generated rig's height
+    rig_name: str = "PhotoPoseRig"      #: a generated rig's name
+    bone_map: Any = None                #: a :class:`core.rigging.bonemap.BoneMap` for any armature
+    near_overrides: Mapping[int, Mapping[str, str]] = field(default_factory=dict)
+    s_overrides: Mapping[int, float] = field(default_factory=dict)
+
+    @classmethod
+    def from_figure(cls, fig: Any) -> "SeriesSettings":
+        """The figure's stored keypoints, bake settings and overrides (the panel's Series box).
+        Overrides of frames the keypoints no longer have are dropped."""
+        model = figure.model_of(fig)
+        numbers, pixels, confidence = series.stored(fig, model)
+        options = series.overrides(fig, model)
+        valid = set(int(n) for n in numbers)
+        near = {n: v for n, v in options["near_overrides"].items() if n in valid}
+        s_over = {n: v for n, v in options["s_overrides"].items() if n in valid}
+        return cls(model, numbers, pixels, confidence, scale=options["s"], continuity=options["continuity"],
+                   smooth=fig.smooth, root_motion=fig.root_motion, ground=fig.ground,
+                   frame_start=fig.series_start, frame_step=fig.series_step, height_m=fig.height,
+                   rig_name=f"{fig.name}Rig", bone_map=bonemap_io.map_of(fig, model),
+                   near_overrides=near, s_overrides=s_over)
+
+    def scene_frames(self, numbers: np.ndarray) -> np.ndarray:
+        """Scene frames of solved keypoint frame ``numbers``: the first of them at ``frame_start``.
+        (As before this layout change: when the series' first frame is skipped, its keys start at
+        ``frame_start`` one frame early against the scrubbed markers, which count from the first
+        stored frame.)"""
+        return self.frame_start + (numbers - numbers[0]) * self.frame_step if len(numbers) else numbers
+
+
+def solve_steps(settings: SeriesSettings) -> Iterator[tuple[str, int, int]]:
+    """Generator: solve the series (yields progress) and return the core's :class:`Series`.
+    Nothing in the scene changes.  A point without a position has no confidence."""
+    confidence = np.where(np.isnan(settings.pixels[..., 0]), np.nan, settings.confidence)
+    return (yield from core_series.steps(settings.model, settings.pixels, settings.numbers,
+                                         s=settings.scale, continuity=settings.continuity,
+                                         near_overrides=settings.near_overrides,
+                                         s_overrides=settings.s_overrides, confidence=confidence))
+
+
+@dataclass(frozen=True)
+class Baked:
+    """What :func:`bake_solved` wrote."""
+
+    rig: Any
+    keys: int
+    frames: np.ndarray                  #: the scene frames keyed
+    warnings: tuple[str, ...]           #: about the driven rig (non-uniform scale, constraints)
+
+
+def bake_solved(context: bpy.types.Context, settings: SeriesSettings, result: Series, rig: Any = None,
+                fig: Any = None) -> Baked:
+    """Write a solved series into the scene: create the rig when there is none, key it.
+
+    With a figure (the panel) the joints sit in front of its photo at the figure's ``s`` (the photo
+    and camera are refitted), the figure's rig is used or made, and the per-frame choices and flags
+    are kept on the figure.  Without one (the batch) the camera looks along +Y and the rig stands
+    ``height_m`` tall with its first frame's root over the origin."""
+    model = settings.model
+    if fig is not None:
+        rig = fig.rig if fig.rig is not None and fig.rig.name in context.scene.objects else None
+    if rig is None:
+        rig = rig_io.create_rig(context, model, settings.height_m, settings.rig_name)
+        if fig is not None:
+            fig.rig = rig
+    if fig is not None:
+        photo = figure.photo_of(fig)
+        s_ref = max(fig.s, figure.s_min(fig)) or float(result.s[0])
+        single.apply_scale(fig, model, s_ref)
+        context.view_layer.update()
+        stage = Stage(settings.height_m, photo=photo, depth=single.depth(photo, model, s_ref),
+                      root_motion=settings.root_motion, ground=0.0 if settings.ground else None)
+    else:
+        stage = Stage(settings.height_m, root_motion=settings.root_motion, ground=0.0 if settings.ground else None)
+    world = targets(model, result, stage)
+    frames = settings.scene_frames(result.frames)
+    keys = bake(rig, model, frames, world, settings.smooth, settings.bone_map)
+    warnings = tuple(bonemap_io.warnings(rig, settings.bone_map)) if settings.bone_map is not None else ()
+    if fig is not None:
+        series.write_series(fig, result)
+        figure.set_rig_warnings(fig, list(warnings))
+    return Baked(rig, keys, frames, warnings)
+
+
+def solve_and_bake(context: bpy.types.Context, settings: SeriesSettings,
+                   progress: Callable[[str, int, int], None] | None = None, rig: Any = None,
+                   fig: Any = None) -> tuple[Series, Baked]:
+    """:func:`solve_steps` run to the end (``progress`` told each step; it may raise to cancel,
+    and then nothing has changed), then :func:`bake_solved`."""
+    result = run(solve_steps(settings), progress)
+    baked = bake_solved(context, settings, result, rig=rig, fig=fig)
+    if progress is not None:
+        progress("keys", len(baked.frames), len(baked.frames))
+    return result, baked

@@ -1,0 +1,41 @@
+# SPDX-License-Identifier: GPL-3.0-or-later
+"""Exporting a rig's animation with Blender's own BVH and FBX exporters."""
+
+from __future__ import annotations
+
+import os
+
+import bpy
+
+from ..core.errors import InputError
+
+
+def export(context: bpy.types.Context, rig: bpy.types.Object, path: str, kind: str,
+           frame_start: int, frame_end: int) -> None:
+    """Write ``rig``'s animation with Blender's own BVH or FBX exporter."""
+    folder = os.path.dirname(os.path.abspath(path))
+    if not os.path.isdir(folder):
+        raise InputError(f"{path}: folder {folder} does not exist")
+    scene = context.scene
+    with context.temp_override(active_object=rig, object=rig, selected_objects=[rig],
+                               selected_editable_objects=[rig]):
+        if kind == "BVH":
+            result = bpy.ops.export_anim.bvh(filepath=path, frame_start=frame_start, frame_end=frame_end,
+                                             rotate_mode="NATIVE", root_transform_only=False)
+        elif kind == "FBX":
+            previous = [o for o in scene.objects if o.select_get()]
+            for o in previous:
+                o.select_set(False)
+            rig.select_set(True)
+            try:
+                result = bpy.ops.export_scene.fbx(filepath=path, use_selection=True, object_types={"ARMATURE"},
+                                                  bake_anim=True, add_leaf_bones=False,
+                                                  bake_anim_use_all_actions=False, bake_anim_use_nla_strips=False)
+            finally:
+                rig.select_set(False)
+                for o in previous:
+                    o.select_set(True)
+        else:
+            raise InputError(f"unknown export format {kind!r}: BVH or FBX")
+    if "FINISHED" not in result or not os.path.isfile(path):
+        raise InputError(f"{path}: Blender's {kind} exporter did not write the file")

@@ -1,0 +1,206 @@
+# SPDX-License-Identifier: GPL-3.0-or-later
+"""The active figure and its state: the one place that reads a figure's model, photo and near ends.
+
+A figure (``scene.photo_pose.figures[i]``, :class:`properties.PHOTOPOSE_PG_figure`) holds its
+declared properties, and beside them a few ID properties that only the extension writes (no UI,
+raw writes that fire no update).  Their keys are the constants below; read and write them through
+the accessors here, never by a bare string:
+
+=====================  ==========================================================================
+key                    what it holds
+=====================  ==========================================================================
+``s_value``            the scale ``s`` behind the ``s`` property (its getter and setter)
+``s_min_value``        the smallest feasible ``s`` of the current markers
+``limiting``           the segment that sets ``s_min``
+``rank``               the rank of the near-end choice shown (◀ ▶), 0 when not ranked
+``lengths_source``     which lengths are in use ("preset table of …", "from rig …")
+``rig_warnings``       the last warnings about the driven rig (scale, constraints)
+``estimated_lengths``  the subject's proportions estimated from the series
+``series_frames``      the keypoint series' frame numbers ``(F,)``
+``series_pixels``      its pixels, ``(F, n_observed, 2)`` flattened, NaN for missing
+``series_confidence``  its confidences ``(F, n_observed)`` flattened
+``series_solved``      the frame numbers of the last series solve
+``series_near``        their near flags ``(F, S)`` flattened (0/1)
+``series_s``           their ``s``
+``series_s_min``       their ``s_min``
+=====================  ==========================================================================
+"""
+
+from __future__ import annotations
+
+from functools import lru_cache
+from typing import Any
+
+import bpy
+import numpy as np
+
+from ..core import jsonio
+from ..core.errors import InputError
+from ..core.model import Model, load_model
+
+#: The ``model`` value of a figure whose model is a JSON file kept in the .blend.
+CUSTOM = "custom"
+
+S_VALUE = "s_value"
+S_MIN = "s_min_value"
+LIMITING = "limiting"
+RANK = "rank"
+LENGTHS_SOURCE = "lengths_source"
+RIG_WARNINGS = "rig_warnings"
+ESTIMATED_LENGTHS = "estimated_lengths"
+SERIES_FRAMES = "series_frames"
+SERIES_PIXELS = "series_pixels"
+SERIES_CONFIDENCE = "series_confidence"
+SOLVED_FRAMES = "series_solved"
+SOLVED_NEAR = "series_near"
+SOLVED_S = "series_s"
+SOLVED_S_MIN = "series_s_min"
+#: The keys of a solved series (forgotten together when the keypoints change).
+SOLVED = (SOLVED_FRAMES, SOLVED_NEAR, SOLVED_S, SOLVED_S_MIN)
+
+
+# ------------------------------------------------------------------ the ID-property accessors
+def s_min(fig: Any) -> float:
+    """The figure's ``s_min`` (0 before any markers)."""
+    return float(fig.get(S_MIN, 0.0))
+
+
+def set_bounds(fig: Any, low: float, limiting: str) -> None:
+    """Keep ``s_min`` and the segment that sets it."""
+    fig[S_MIN], fig[LIMITING] = float(low), limiting
+
+
+def limiting(fig: Any) -> str:
+    return str(fig.get(LIMITING, ""))
+
+
+def rank(fig: Any) -> int:
+    """The rank of the near-end choice shown, 0 when it is not a ranked choice."""
+    return int(fig.get(RANK, 0))
+
+
+def set_rank(fig: Any, value: int) -> None:
+    fig[RANK] = int(value)
+
+
+def lengths_source(fig: Any) -> str:
+    return str(fig.get(LENGTHS_SOURCE, ""))
+
+
+def rig_warnings(fig: Any) -> list[str]:
+    return [str(w) for w in fig.get(RIG_WARNINGS, [])]
+
+
+def set_rig_warnings(fig: Any, warnings: list[str]) -> None:
+    fig[RIG_WARNINGS] = list(warnings)
+
+
+def estimated_lengths(fig: Any) -> dict[str, float]:
+    """The subject's proportions estimated from the series (segment -> length), or {}."""
+    found = fig.get(ESTIMATED_LENGTHS)
+    return {str(k): float(v) for k, v in found.items()} if found else {}
+
+
+def set_estimated_lengths(fig: Any, lengths: dict[str, float]) -> None:
+    fig[ESTIMATED_LENGTHS] = dict(lengths)
+
+
+def series_length(fig: Any) -> int:
+    """How many keypoint frames the figure's series has (0: none)."""
+    return len(fig[SERIES_FRAMES]) if SERIES_FRAMES in fig.keys() else 0
+
+
+def forget_solved(fig: Any) -> None:
+    """Forget the last series solve (its per-frame near ends and ``s``)."""
+    for key in SOLVED:
+        if key in fig.keys():
+            del fig[key]
+
+
+# ------------------------------------------------------------------ the figure
+def active_or_none(scene: bpy.types.Scene) -> Any:
+    """The scene's active figure (one per photo), or None before the first photo."""
+    figures = scene.photo_pose.figures
+    if not len(figures):
+        return None
+    return figures[min(max(scene.photo_pose.figure_index, 0), len(figures) - 1)]
+
+
+def active(scene: bpy.types.Scene) -> Any:
+    """The scene's active figure: every other function here takes a figure."""
+    fig = active_or_none(scene)
+    if fig is None:
+        raise InputError("no reference photo: add one with Photo Pose > Add Photo")
+    return fig
+
+
+def base_model(fig: Any) -> Model:
+    """The chosen preset, or the JSON model loaded into the scene (before length edits)."""
+    if fig.model == CUSTOM:
+        if not fig.custom_model:
+            raise InputError("no JSON model loaded: use Load Model, or pick a preset")
+        return _parse_custom(fig.custom_model)
+    return load_model(fig.model)
+
+
+@lru_cache(maxsize=8)
+def _parse_custom(text: str) -> Model:
+    return Model.from_dict(jsonio.loads(text, "the scene's model"), source="the scene's model")
+
+
+def model_of(fig: Any) -> Model:
+    """The chosen model, with the lengths edited in the segment list."""
+    preset = base_model(fig)
+    items = fig.segments
+    edited = tuple((item.name, round(float(item.length), 9)) for item in items
+                   if item.name in {s.name for s in preset.tree} and item.length > 0
+                   and abs(item.length - preset.segment(item.name).length) > 1e-6 * preset.segment(item.name).length)
+    return _with_lengths(preset, edited) if edited else preset
+
+
+@lru_cache(maxsize=16)
+def _with_lengths(model: Model, lengths: tuple[tuple[str, float], ...]) -> Model:
+    return model.with_lengths(dict(lengths))
+
+
+def photo_of(fig: Any) -> bpy.types.Object:
+    photo = fig.photo
+    if photo is None or photo.name not in fig.id_data.objects:
+        raise InputError("no reference photo: add one with Photo Pose > Add Photo")
+    if photo.data is None or tuple(photo.data.size) == (0, 0):
+        image = photo.data.filepath if photo.data is not None else "?"
+        raise InputError(f"the photo's image '{image}' cannot be read (missing from disk?)")
+    return photo
+
+
+def sync_segments(fig: Any, reset_lengths: bool = False) -> None:
+    """Make the near-end list match the model's tree segments, keeping near flags by name.
+
+    A rebuilt list, or ``reset_lengths`` (a newly chosen model), takes its
+    lengths from the unedited model; otherwise the user's edits stay.
+    """
+    model = base_model(fig)
+    items = fig.segments
+    if [item.name for item in items] == [seg.name for seg in model.tree]:
+        if reset_lengths:
+            for item, seg in zip(items, model.tree):
+                item["length"] = seg.length
+        return
+    keep = {item.name: item.near_b for item in items}
+    items.clear()
+    for seg in model.tree:
+        item = items.add()
+        item.name, item.a, item.b = seg.name, seg.a, seg.b
+        item["near_b"] = keep.get(seg.name, True)  # raw writes: no update callbacks while syncing
+        item["length"] = seg.length
+
+
+def near_flags(fig: Any, model: Model) -> np.ndarray:
+    sync_segments(fig)
+    return np.array([item.near_b for item in fig.segments], dtype=bool)
+
+
+def write_near(fig: Any, model: Model, near: np.ndarray) -> None:
+    sync_segments(fig)
+    for item, flag in zip(fig.segments, near):
+        item["near_b"] = bool(flag)

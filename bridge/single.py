@@ -1,0 +1,224 @@
+# SPDX-License-Identifier: GPL-3.0-or-later
+"""Posing from one photo: markers -> the core's reconstruction -> the photo's size, the camera and
+the rig's pose; ``s`` and its bounds, ranked near ends, constraints, the flip ghost, lengths."""
+
+from __future__ import annotations
+
+from typing import Any
+
+import bpy
+import numpy as np
+
+from ..core.errors import InputError, PhotoPoseError
+from ..core.model import Model
+from ..core.rank import ranking
+from ..core.solve import constraints as core_constraints
+from ..core.solve import occlusion, solver
+from ..core.solve.reconstruct import Reconstruction, reconstruct
+from ..core.solve.reconstruct import scale_from_height as from_height
+from . import bonemap as bonemap_io
+from . import figure
+from . import photo as photo_io
+from . import rig as rig_io
+from .figure import base_model, model_of, near_flags, photo_of, sync_segments
+
+#: The rig's root stands this many figure heights in front of the photo.
+DEPTH_IN_HEIGHTS = 1.0
+
+
+def read_pixels(photo: bpy.types.Object, model: Model) -> np.ndarray:
+    """Marker positions as photo pixels ``(n_observed, 2)``, NaN where a joint has no marker."""
+    out = np.full((len(model.observed), 2), np.nan)
+    for joint, marker in photo_io.markers(photo).items():
+        if joint in model.observed:
+            out[model.observed.index(joint)] = photo_io.local_to_pixel(photo, marker.location)
+    check_on_photo(photo, model, out, "marker")
+    return out
+
+
+def check_on_photo(photo: bpy.types.Object, model: Model, pixels: np.ndarray, what: str) -> None:
+    """Refuse points outside the photo, naming the joint."""
+    width, height = photo_io.image_size(photo)
+    for joint, (u, v) in zip(model.observed, pixels):
+        if u == u and not (-0.5 <= u <= width + 0.5 and -0.5 <= v <= height + 0.5):
+            raise InputError(f"{what} of '{joint}' is off the photo at pixel ({u:.1f}, {v:.1f}); "
+                             f"the photo is {width} x {height} px")
+
+
+def scale_bounds(fig: Any) -> tuple[Model, np.ndarray, float, str]:
+    """Model, marker pixels, ``s_min`` and the segment setting it."""
+    model = model_of(fig)
+    pixels = read_pixels(photo_of(fig), model)
+    plane = solver.image_plane(model, solver.as_points(model, pixels)[:1])
+    low, limiting = solver.s_min(model, plane)
+    from ..core.solve import occlusion
+
+    low = max(float(low[0]), float(occlusion.reach_s_min(model, plane)[0]))
+    return model, pixels, low, model.tree[int(limiting[0])].name
+
+
+def _solve(fig: Any) -> tuple[Reconstruction, float, str]:
+    model, pixels, low, limiting = scale_bounds(fig)
+    s = max(fig.s, low)
+    return reconstruct(model, pixels, s=s, near=near_flags(fig, model)), low, limiting
+
+
+def solve(fig: Any) -> Reconstruction:
+    """The core's reconstruction of the figure's markers at its ``s`` and near ends."""
+    return _solve(fig)[0]
+
+
+def depth(photo: bpy.types.Object, model: Model, s: float) -> float:
+    """Photo-local depth of the rig's root: :data:`DEPTH_IN_HEIGHTS` figure heights in front."""
+    width, height = photo_io.image_size(photo)
+    return DEPTH_IN_HEIGHTS * s * model.figure_height / max(width, height)
+
+
+def auto_near(fig: Any) -> tuple[np.ndarray, float]:
+    """The most plausible near ends at the current ``s`` (the full ranking's top)."""
+    model, pixels, low, _ = scale_bounds(fig)
+    s = max(fig.s, low)
+    result = reconstruct(model, pixels, s=s, near="auto")
+    return result.near[0], float(result.scores[0]) if result.scores is not None else 0.0
+
+
+def ranked(fig: Any, top: int = 10) -> ranking.Ranked:
+    model, pixels, low, _ = scale_bounds(fig)
+    if np.isnan(pixels).any():
+        raise InputError("every joint needs a marker to rank near-end choices")
+    plane = solver.image_plane(model, pixels[None])
+    return ranking.rank(model, plane[0], max(fig.s, low), top=top)
+
+
+def set_scale(fig: Any, s: float | None = None) -> float:
+    """Refresh ``s_min`` from the markers and set ``s`` (default: ``s_min``).
+
+    The property clamps a value below ``s_min`` and its update re-poses (a failure
+    there goes to ``fig.status``).  Returns the ``s`` in use.
+    """
+    _, _, low, limiting = scale_bounds(fig)
+    figure.set_bounds(fig, low, limiting)
+    value = low if s is None else s
+    fig.status = "" if value >= low else f"s cannot go below s_min = {low:.4g} (set by segment '{limiting}')"
+    fig[figure.S_VALUE] = max(value, low)  # a raw write: not the user's override of a series frame
+    message = safe_repose(fig)
+    if message:
+        fig.status = message
+    return fig.s
+
+
+def scale_from_height(fig: Any, pixels: float) -> float:
+    """§3.3: ``s`` = the figure's height in pixels over its relative height (at least ``s_min``)."""
+    model, _, low, limiting = scale_bounds(fig)
+    s = from_height(model, pixels)
+    if s < low:
+        raise InputError(f"a figure {pixels:g} px tall gives s = {s:.4g}, below s_min = {low:.4g} "
+                         f"(set by segment '{limiting}'): the markers need a taller figure")
+    return s
+
+
+def _names(text: str) -> tuple[str, ...]:
+    return tuple(name.strip() for name in text.split(",") if name.strip())
+
+
+def scale_from_constraints(fig: Any) -> list:
+    """Every local minimum of the scene's constraints over ``s`` (§2.1), best first."""
+    if not len(fig.constraints):
+        raise InputError("no constraints: add one (closure, coplanar, ...) first")
+    model, pixels, low, _ = scale_bounds(fig)
+    if np.isnan(pixels).any():
+        missing = [j for j, row in zip(model.observed, pixels) if row[0] != row[0]]
+        raise InputError(f"constraints need every joint; no marker for {', '.join(missing)}")
+    wanted = [core_constraints.Constraint(item.kind, _names(item.joints), _names(item.segments),
+                                          float(item.value)) for item in fig.constraints]
+    plane = solver.image_plane(model, pixels[None])[0]
+    return core_constraints.search(model, plane, near_flags(fig, model), wanted)
+
+
+def apply_scale(fig: Any, model: Model, s: float) -> None:
+    """Size the photo so that the figure is ``height`` tall at image scale ``s``; refit the camera."""
+    photo = photo_of(fig)
+    width, height = photo_io.image_size(photo)
+    size = fig.height * max(width, height) / (s * model.figure_height)
+    photo.scale = (size, size, size)
+    if fig.camera is not None:
+        photo_io.fit_camera(fig.id_data, photo, fig.camera)
+
+
+def repose(fig: Any) -> Reconstruction:
+    """Solve and write everything that follows from it: photo size, camera, rig pose."""
+    result, low, limiting = _solve(fig)
+    model = result.model
+    s = float(result.s[0])
+    figure.set_bounds(fig, low, limiting)
+    apply_scale(fig, model, s)
+    rig = fig.rig
+    if rig is not None and rig.name in fig.id_data.objects:
+        photo = photo_of(fig)
+        targets = rig_io.targets_from_reconstruction(photo, model, result.joints[0], s, depth(photo, model, s))
+        bone_map = bonemap_io.map_of(fig, model)
+        if bone_map is None:
+            rig_io.check_rig(rig, model)
+            rig_io.pose_rig(rig, model, targets)
+        else:
+            bonemap_io.pose(rig, model, bone_map, targets)
+    return result
+
+
+def world_targets(fig: Any) -> tuple[Model, dict[str, Any]]:
+    """The model and the world joint targets the rig is posed onto (as :func:`repose` computes them)."""
+    result, _, _ = _solve(fig)
+    photo = photo_of(fig)
+    s = float(result.s[0])
+    return result.model, rig_io.targets_from_reconstruction(photo, result.model, result.joints[0], s,
+                                                            depth(photo, result.model, s))
+
+
+def apply_lengths(fig: Any) -> str:
+    """Make the segment list's lengths the mapped rig's (``lengths_from_rig``) or the preset's,
+    and the figure's height the rig's; returns what is in use, for the panel."""
+    model = base_model(fig)
+    rig = fig.rig
+    bone_map = bonemap_io.map_of(fig, model) if rig is not None else None
+    if fig.lengths_from_rig and bone_map is not None and rig.type == "ARMATURE":
+        lengths, height = bonemap_io.rig_lengths(rig, model, bone_map)
+        sync_segments(fig)
+        for item in fig.segments:
+            item["length"] = lengths.get(item.name, model.segment(item.name).length)
+        fig.height = height
+        kept = [seg.name for seg in model.tree if seg.name not in lengths]
+        fig[figure.LENGTHS_SOURCE] = f"from rig '{rig.name}'" + (f" (preset for {', '.join(kept)})" if kept else "")
+    else:
+        sync_segments(fig, reset_lengths=True)
+        fig[figure.LENGTHS_SOURCE] = f"preset table of '{model.name}'"
+    return figure.lengths_source(fig)
+
+
+def ghost_lines(fig: Any) -> list[tuple[Any, Any]]:
+    """World-space lines of the pose the selected segment's flip would give: only the
+    segments that would move (the flipped limb and what hangs from it)."""
+    rig = fig.rig
+    if rig is None or not 0 <= fig.segment_index < len(fig.segments):
+        return []
+    model, pixels, low, _ = scale_bounds(fig)
+    s = max(fig.s, low)
+    near = near_flags(fig, model)
+    flipped = near.copy()
+    flipped[fig.segment_index] = ~flipped[fig.segment_index]
+    photo = photo_of(fig)
+    root_depth = depth(photo, model, s)
+    now = reconstruct(model, pixels, s=s, near=near).joints[0]
+    alt = reconstruct(model, pixels, s=s, near=flipped).joints[0]
+    moved = np.linalg.norm(alt - now, axis=-1) > 1e-9 * model.figure_height
+    world = rig_io.targets_from_reconstruction(photo, model, alt, s, root_depth)
+    return [(world[seg.a], world[seg.b]) for seg in model.segments
+            if moved[model.joint_index(seg.a)] or moved[model.joint_index(seg.b)]]
+
+
+def safe_repose(fig: Any) -> str:
+    """:func:`repose` for update callbacks: returns an error message instead of raising."""
+    try:
+        repose(fig)
+    except PhotoPoseError as exc:
+        return str(exc)
+    return ""
