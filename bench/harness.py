@@ -1,4 +1,5 @@
-"""Shared by the in-Blender test scripts (``tests/blender``) and benchmarks (``tools/bench_*.py``):
+"""Shared by the in-Blender test scripts (``tests/blender``) and the in-Blender tools
+(``tools/bench_blender.py``, ``tools/bench_series.py``, ``tools/demo_series.py``):
 isolate the user folders, build, install and enable the extension, reach its modules.
 
 Runs inside Blender's Python (a bpy venv or a real binary); importable as ``bench.harness`` from the

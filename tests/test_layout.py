@@ -61,7 +61,7 @@ def test_extension_modules_expose_classes_tuples():
 
 
 #: The benchmark and evaluation modules (``bench/``): never shipped.
-BENCH_MODULES = {p.name for p in (ROOT / "bench").glob("*.py") if p.name != "__init__.py"} | {
+BENCH_MODULES = {p.name for p in (ROOT / "bench").glob("*.py")} - {"__init__.py", "__main__.py", "cli.py"} | {
     "bench.py", "mocap_bench.py", "series_bench.py", "simulate.py", "evaluate.py", "bvh.py"}
 
 
@@ -144,7 +144,7 @@ def _cycles(graph: dict[str, set[str]]) -> list[list[str]]:
 
 def test_no_import_cycles_between_the_extensions_modules():
     graph = _import_graph(_extension_sources())
-    assert "bridge.state" in graph and "core.solve.solver" in graph  # the graph is the project's
+    assert "bridge.figure" in graph and "core.solve.solver" in graph  # the graph is the project's
     assert _cycles(graph) == []
 
 

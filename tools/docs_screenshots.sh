@@ -1,6 +1,6 @@
 #!/usr/bin/env bash
 # Copy the real-UI test's best screenshots into docs/, cropped to the 3D view and the sidebar and
-# kept small.  Run after ./tools/test.sh tests/test_real_blender.py (which leaves them in
+# kept small.  Run after ./tools/test.sh tests/real_blender/test_real_blender.py (which leaves them in
 # out/screenshots/<binary>/).  Uses ImageMagick: a real `convert` here, else the one in the
 # cached Debian root (tools/blender_root.sh).
 #   tools/docs_screenshots.sh [trixie|sid]     (default trixie)

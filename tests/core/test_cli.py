@@ -1,4 +1,4 @@
-"""``python3 -m core``: reconstruct, models, table1; bad input exits 2 with a message."""
+"""``python3 -m core`` (core.cli): reconstruct, models; bad input exits 2 with a message; tools/demo.py."""
 
 from __future__ import annotations
 
@@ -10,25 +10,17 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from helpers import ROOT, project, random_pose, true_near
 import core
 from core.solve import solver
-
-ROOT = Path(__file__).resolve().parent.parent
 
 
 def run(*args: str, cwd: Path = ROOT) -> subprocess.CompletedProcess:
     return subprocess.run([sys.executable, "-m", "core", *args], cwd=cwd, capture_output=True, text=True)
 
 
-def run_bench(*args: str) -> subprocess.CompletedProcess:
-    """``python3 -m bench``: the benchmarks, outside the extension."""
-    return subprocess.run([sys.executable, "-m", "bench", *args], cwd=ROOT, capture_output=True, text=True)
-
-
 def _exact_case(tmp_path: Path, seed: int = 3):
     """An exact orthographic projection of a random Taylor pose, with its s and near ends."""
-    from conftest import project, random_pose, true_near  # the property tests' ground truth
-
     model = core.load_model("taylor_human")
     rng = np.random.default_rng(seed)
     truth = random_pose(model, rng)
@@ -114,12 +106,6 @@ def test_models_lists_every_preset():
         assert name in out.stdout
 
 
-def test_table1_prints_ours_beside_the_paper():
-    out = run_bench("table1", "--trials", "2", "--seed", "1")
-    assert out.returncode == 0, out.stderr
-    assert "0.1176" in out.stdout and "Perspective solver" in out.stdout and "ratio" in out.stdout
-
-
 @pytest.mark.parametrize("content, args, expected", [
     ('{"model": "taylor_human", "points": {"left_elbow": [1, 2],}}', [], "line 1, column"),
     ('{\n  "model": "taylor_human",\n  "points": {\n    "left_knee": [1, 2\n  }\n}', [], "line 5"),
@@ -172,8 +158,3 @@ def test_demo_script_prints_the_table_and_writes_the_plot(tmp_path):
     assert png.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
 
 
-def test_bench_command_prints_its_figures():
-    out = run_bench("perf", "--frames", "300")
-    assert out.returncode == 0, out.stderr
-    for line in ("speed-up", "rank all 2048", "frame series", "constraint search"):
-        assert line in out.stdout

@@ -1,4 +1,4 @@
-"""Properties of a photo series (core.series): scale policies, the DP over frames, overrides,
+"""Properties of a photo series (core.series.sequence): scale policies, the DP over frames, overrides,
 hidden joints, flags, and bad input naming the frame."""
 
 from __future__ import annotations
@@ -8,7 +8,7 @@ import pytest
 from hypothesis import given
 from hypothesis import strategies as st
 
-from conftest import FEW, SOME, HUMAN, project, standing_human, true_near
+from helpers import FEW, HUMAN, SOME, project, standing_human, true_near
 from core.rank import prior, ranking
 from core.series import sequence as series
 from core.solve import solver
@@ -39,6 +39,7 @@ def objective(model, plane, s, frames, near, weight=prior.CONTINUITY_WEIGHT):
                          + pair[np.arange(len(near) - 1), code[:-1], code[1:]].sum())
 
 
+@pytest.mark.slow
 @FEW
 @given(seed=st.integers(0, 2**32 - 1), frames=st.integers(2, 4), step=st.integers(0, 6))
 def test_the_series_never_scores_worse_than_frames_chosen_alone_nor_better_than_the_exact_dp(

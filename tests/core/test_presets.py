@@ -8,8 +8,10 @@ from importlib import resources
 import numpy as np
 import pytest
 
+from helpers import HUMAN
 import core
 from core import Model, jsonio, load_model, preset_names
+from core.rank import prior
 
 PRESETS = ["coco17", "body25", "mediapipe_pose", "hand21", "quadruped", "chain"]
 HUMAN_PRESETS = ["coco17", "body25", "mediapipe_pose"]
@@ -17,16 +19,19 @@ HUMAN_PRESETS = ["coco17", "body25", "mediapipe_pose"]
 COCO17 = ["nose", "left_eye", "right_eye", "left_ear", "right_ear", "left_shoulder", "right_shoulder",
           "left_elbow", "right_elbow", "left_wrist", "right_wrist", "left_hip", "right_hip", "left_knee",
           "right_knee", "left_ankle", "right_ankle"]
+
 BODY25 = ["nose", "neck", "right_shoulder", "right_elbow", "right_wrist", "left_shoulder", "left_elbow",
           "left_wrist", "mid_hip", "right_hip", "right_knee", "right_ankle", "left_hip", "left_knee", "left_ankle",
           "right_eye", "left_eye", "right_ear", "left_ear", "left_big_toe", "left_small_toe", "left_heel",
           "right_big_toe", "right_small_toe", "right_heel"]
+
 MEDIAPIPE33 = ["nose", "left_eye_inner", "left_eye", "left_eye_outer", "right_eye_inner", "right_eye",
                "right_eye_outer", "left_ear", "right_ear", "mouth_left", "mouth_right", "left_shoulder",
                "right_shoulder", "left_elbow", "right_elbow", "left_wrist", "right_wrist", "left_pinky",
                "right_pinky", "left_index", "right_index", "left_thumb", "right_thumb", "left_hip", "right_hip",
                "left_knee", "right_knee", "left_ankle", "right_ankle", "left_heel", "right_heel",
                "left_foot_index", "right_foot_index"]
+
 HAND21 = ["wrist", "thumb_cmc", "thumb_mcp", "thumb_ip", "thumb_tip",
           "index_finger_mcp", "index_finger_pip", "index_finger_dip", "index_finger_tip",
           "middle_finger_mcp", "middle_finger_pip", "middle_finger_dip", "middle_finger_tip",
@@ -229,75 +234,9 @@ def test_chain_is_a_neutral_six_joint_template():
     assert "neutral" in model.source and "template" in model.description
 
 
-# ------------------------------------------------------------------ prior directions
-def _pose(model: Model, points: dict) -> np.ndarray:
-    pose = np.zeros((len(model.joints), 3))
-    for name, p in points.items():
-        pose[model.joint_index(name)] = p
-    for m, (a, b) in model.midpoints.items():
-        pose[model.joint_index(m)] = 0.5 * (pose[model.joint_index(a)] + pose[model.joint_index(b)])
-    return pose
-
-
-def _penalty():
-    prior = pytest.importorskip("core.rank.prior")
-    if not hasattr(prior, "penalty"):
-        pytest.skip("core.prior has no penalty()")
-    return prior.penalty
-
-
-def _anatomy_only(model):
-    """The model without its camera 'view' term (these figures are in a z-up world frame)."""
-    data = model.to_dict()
-    data["prior"].pop("view", None)
-    return Model.from_dict(data)
-
-
-def test_prior_accepts_a_standing_human_and_rejects_reversed_knees():
-    penalty = _penalty()
-    model = _anatomy_only(load_model("coco17"))
-
-    def figure(knee_back: bool) -> np.ndarray:
-        # faces +y, up +z, figure's left = -x
-        pts = {"nose": (0, 6, 92)}
-        for side, x in (("left", -1), ("right", 1)):
-            pts.update({f"{side}_shoulder": (12.95 * x, 0, 81.8), f"{side}_elbow": (14 * x, 0, 63.2),
-                        f"{side}_wrist": (14 * x, 5, 48.7), f"{side}_hip": (9.55 * x, 0, 53),
-                        f"{side}_knee": (9.55 * x, 2, 28.5), f"{side}_ankle": (9.55 * x, -2 if knee_back else 6, 4),
-                        f"{side}_eye": (1.9 * x, 3, 93.6), f"{side}_ear": (4.5 * x, 0, 93.6)})
-        return _pose(model, pts)
-
-    assert penalty(model, figure(knee_back=True)) == pytest.approx(0.0)
-    assert penalty(model, figure(knee_back=False)) > 0
-
-
-def test_prior_accepts_a_standing_dog_and_rejects_reversed_joints():
-    penalty = _penalty()
-    model = load_model("quadruped")
-    # faces +y (cranial), world up +z, the animal's left = -x
-    pts = {"withers": (0, 0, 60), "tail_base": (0, -62, 55), "poll": (0, 15, 75), "nose": (0, 35, 72)}
-    for side, x in (("left", -1), ("right", 1)):
-        pts.update({f"{side}_shoulder": (8 * x, 8, 45), f"{side}_elbow": (8 * x, -5, 27),
-                    f"{side}_carpus": (8 * x, -5, 4), f"{side}_front_paw": (8 * x, -3, 0),
-                    f"{side}_hip": (7 * x, -58, 48), f"{side}_stifle": (7 * x, -50, 28),
-                    f"{side}_hock": (7 * x, -62, 12), f"{side}_hind_paw": (7 * x, -61, 0)})
-    assert penalty(model, _pose(model, pts)) == pytest.approx(0.0)
-    for joint, wrong in (("left_carpus", (-8, -22, 15)),    # elbow bent caudally
-                         ("left_hock", (-7, -42, 12))):     # stifle bent cranially
-        bad = dict(pts, **{joint: wrong})
-        assert penalty(model, _pose(model, bad)) > 0, joint
-
-
-def test_prior_accepts_a_right_hand_curling_toward_the_palm():
-    penalty = _penalty()
-    model = load_model("hand21")
-    # right hand raised palm forward (+y), fingers up (+z): the thumb is on the figure's left (-x)
-    pts = {"wrist": (0, 0, 0), "thumb_cmc": (-2, 0, 2), "thumb_mcp": (-5, 1, 5), "thumb_ip": (-7, 1, 8),
-           "thumb_tip": (-8, 1, 10)}
-    for finger, x in (("index_finger", -3), ("middle_finger", -1), ("ring_finger", 1), ("pinky", 3)):
-        pts.update({f"{finger}_mcp": (x, 0, 9), f"{finger}_pip": (x, 1.5, 13), f"{finger}_dip": (x, 3, 15),
-                    f"{finger}_tip": (x, 4.5, 16)})
-    assert penalty(model, _pose(model, pts)) == pytest.approx(0.0)
-    bent_back = dict(pts, index_finger_pip=(-3, -3.5, 12), index_finger_dip=(-3, -5, 13),
-                     index_finger_tip=(-3, -6, 14))
-    assert penalty(model, _pose(model, bent_back)) > 0
+def test_taylor_human_is_the_paper_model():
+    m = HUMAN
+    assert len(m.observed) == 12 and len(m.tree) == 11 and m.root == "hip_center"
+    assert dict(m.midpoints) == {"shoulder_center": ("left_shoulder", "right_shoulder"),
+                                 "hip_center": ("left_hip", "right_hip")}
+    assert m.segment("spine").length == 24 and m.height == 70

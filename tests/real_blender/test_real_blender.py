@@ -53,9 +53,9 @@ from pathlib import Path
 
 import pytest
 
-from test_in_blender import check_single_photo
+from blender_checks import check_single_photo
+from helpers import ROOT
 
-ROOT = Path(__file__).resolve().parent.parent
 SAMPLE = ROOT / "samples" / "taylor_pose.json"
 WALK = ROOT / "samples" / "walk"                    # 48 OpenPose BODY_25 frames
 LOCAL = os.environ.get("BLENDER")

@@ -3,23 +3,22 @@
 from __future__ import annotations
 
 import json
-from pathlib import Path
 
 import numpy as np
 import pytest
 
-from conftest import HUMAN
+from helpers import DATA, HUMAN
 from core.rigging import bonemap
 from core.errors import InputError
 
-DATA = Path(__file__).parent / "data" / "rigs"
+RIGS = DATA / "rigs"
 MIXAMO = ("Hips Spine Spine1 Spine2 Neck Head LeftShoulder LeftArm LeftForeArm LeftHand RightShoulder RightArm "
           "RightForeArm RightHand LeftUpLeg LeftLeg LeftFoot LeftToeBase RightUpLeg RightLeg RightFoot "
           "RightToeBase").split()
 
 
 def _captured(name):
-    bones = json.loads((DATA / f"{name}.json").read_text())["bones"]
+    bones = json.loads((RIGS / f"{name}.json").read_text())["bones"]
     return [b for b, _ in bones], [p for _, p in bones]
 
 

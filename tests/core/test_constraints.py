@@ -16,10 +16,12 @@ import pytest
 from hypothesis import assume, given
 from hypothesis import strategies as st
 
-from conftest import FEW, HUMAN, SOME, chain_dict, chain_model, make_truth, random_pose, seeds, unit
+from helpers import (FEW, HUMAN, NAMES, SOME, chain_dict, chain_model, make_truth, only_typed_errors,
+                     random_pose, seeds, unit)
 from core import Model
-from core.solve import solver
+from core.errors import ConstraintError, InputError
 from core.solve import constraints as C
+from core.solve import solver
 from core.solve.reconstruct import reconstruct
 
 ZERO = 1e-18          # residuals are unitless squares: noise-free minima are ~1e-30
@@ -361,3 +363,74 @@ def test_closing_constraints_of_a_model_without_loops_is_empty():
     assert C.closing_constraints(HUMAN) == []
     m = Model.from_dict(chain_dict([1.0, 2.0, 1.5], closing_length=0.0))
     assert C.closing_constraints(m) == [C.Constraint("closure", ("j3", "j0"), value=0.0)]
+
+
+# ------------------------------------------------------------------ bad input: a ConstraintError naming the offender
+def _plane_and_near(model, seed=0):
+    truth = make_truth(model, random_pose(model, np.random.default_rng(seed)), 3.0)
+    return truth.plane, truth.near
+
+
+@pytest.mark.parametrize("constraint, match", [
+    (C.Constraint("closure", ("left_hand", "tail")), "no joint 'tail'"),
+    (C.Constraint("coplanar", ("left_hand", "right_hand", "left_foot", "wing")), "no joint 'wing'"),
+    (C.Constraint("perpendicular", segments=("spine", "neck")), "no segment 'neck'"),
+    (C.Constraint("angle", segments=("spine",), value=30), "exactly two segments"),
+    (C.Constraint("closure", ("left_hand",)), "exactly 2 joints"),
+    (C.Constraint("coplanar", ("left_hand", "right_hand", "left_foot")), "at least 4 joints"),
+    (C.Constraint("colinear", ("left_hand", "left_hand", "left_foot")), "listed twice"),
+    (C.Constraint("closure", ("left_hand", "right_hand"), value=-1), "negative"),
+    (C.Constraint("height", value=0), "positive"),
+    (C.Constraint("closure", ("left_hand", "right_hand"), weight=-1), "weight"),
+    (C.Constraint("wiggle"), "unknown kind 'wiggle'"),
+])
+def test_bad_constraint_is_a_constraint_error(constraint, match):
+    plane, near = _plane_and_near(HUMAN)
+    with pytest.raises(ConstraintError, match=match):
+        C.search(HUMAN, plane, near, [constraint])
+
+
+def test_height_constraint_needs_model_height():
+    m = chain_model([1, 2, 3])
+    plane, near = _plane_and_near(m)
+    with pytest.raises(ConstraintError, match="'chain' has no 'height'"):
+        C.search(m, plane, near, [C.Constraint("height", value=100)])
+
+
+def test_no_constraints():
+    plane, near = _plane_and_near(HUMAN)
+    with pytest.raises(ConstraintError, match="no constraints"):
+        C.search(HUMAN, plane, near, [])
+
+
+@pytest.mark.parametrize("data", [None, [], {"kind": "glue"}, {"joints": ["a", "b"]},
+                                  {"kind": "angle", "value": "30"}, {"kind": "angle", "value": float("nan")},
+                                  {"kind": "height", "value": True}])
+def test_constraint_from_bad_dict(data):
+    with pytest.raises(ConstraintError):
+        C.Constraint.from_dict(data, where="constraints[3]")
+
+
+def test_search_with_wrong_near_shape():
+    plane, _ = _plane_and_near(HUMAN)
+    with pytest.raises(InputError):
+        C.search(HUMAN, plane, np.ones(3, bool), [C.Constraint("closure", ("left_hand", "right_hand"))])
+
+
+@pytest.mark.parametrize("data", [{"kind": "closure", "joints": ["a", "b"], "weight": "heavy"},
+                                  {"kind": "closure", "joints": 5},
+                                  {"kind": "perpendicular", "segments": "ab"}])
+def test_constraint_from_dict_unchecked_fields(data):
+    with pytest.raises(ConstraintError):
+        C.Constraint.from_dict(data)
+
+
+@SOME
+@given(kind=st.sampled_from(C.KINDS + ("wiggle",)), joints=st.lists(NAMES, max_size=5),
+       segments=st.lists(NAMES, max_size=3), value=st.floats(-10, 400), weight=st.floats(-1, 3))
+def test_fuzz_constraint_search(kind, joints, segments, value, weight):
+    plane, near = _plane_and_near(HUMAN, seed=3)
+    c = C.Constraint(kind, tuple(joints), tuple(segments), value, weight)
+    out = only_typed_errors(C.search, HUMAN, plane, near, [c], None, 24, 30)
+    if isinstance(out, list):
+        assert all(np.isfinite(m.residual) and m.residual >= 0 for m in out)

@@ -7,7 +7,7 @@ import pytest
 from hypothesis import given
 from hypothesis import strategies as st
 
-from conftest import FEW, SOME, HUMAN, random_pose, tree_models
+from helpers import FEW, HUMAN, SOME, random_pose, tree_models
 from core.rigging import posing
 from core.errors import InputError
 

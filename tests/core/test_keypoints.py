@@ -20,13 +20,12 @@ import pytest
 from hypothesis import given
 from hypothesis import strategies as st
 
-from conftest import FEW, SOME
+from helpers import FEW, ROOT, SOME
 from core import Model, keypoints, load_model, preset_names
 from core.errors import InputError, JSONFormatError, PhotoPoseError
 from core.keypoints import layouts
 from core.solve.reconstruct import parse_points
 
-ROOT = Path(__file__).resolve().parent.parent
 BODY25 = layouts.layout("openpose_body25").keypoints
 COCO18 = layouts.layout("openpose_coco18").keypoints
 COCO17 = layouts.layout("coco17").keypoints
@@ -831,7 +830,7 @@ def test_the_walk_sample_series_loads():
     assert not any("outside" in w for w in series.warnings)
 
 
-# ====================================================================== command line and bench
+# ====================================================================== command line
 def run_cli(*args):
     return subprocess.run([sys.executable, "-m", "core", *args], cwd=ROOT, capture_output=True, text=True)
 
@@ -851,13 +850,6 @@ def test_cli_keypoints_summary_and_bad_input(tmp_path):
     assert len(bad.stderr.strip().splitlines()) == 1 and "line 2" in bad.stderr
     skipped = run_cli("keypoints", str(tmp_path), "--on-error", "skip", "--person", "confident")
     assert skipped.returncode == 0 and json.loads(skipped.stdout)["frames"] == 3
-
-
-def test_bench_import_prints_its_figures():
-    from bench import perf as bench
-
-    text = bench.bench_import(count=30)
-    assert "import 30 OpenPose BODY_25 JSON files" in text and "files/s" in text
 
 
 # ====================================================================== fuzzing

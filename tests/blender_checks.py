@@ -1,80 +1,13 @@
-"""The built extension inside real Blender builds (bpy as a module): 4.2 LTS and 5.0.
-
-Each bpy venv made by ``tools/setup.sh`` runs ``tests/blender/in_blender.py``: install the
-zip into a temporary extensions repository, enable, run the bundled core on the sample,
-disable and enable again.  The core's answer inside Blender (with Blender's numpy) must
-equal the development venv's.
-"""
+"""The assertions on the reports (``RESULT {...}`` lines) of the in-Blender scripts in ``tests/blender``,
+shared by the bpy tier (``tests/bpy``: Blender as a Python module) and the real-Blender tier
+(``tests/real_blender``: Debian Blender binaries): the same checks for any Blender build."""
 
 from __future__ import annotations
-
-import json
-import subprocess
-from pathlib import Path
 
 import numpy as np
 import pytest
 
 import core
-from core.solve.reconstruct import parse_points, reconstruct
-
-ROOT = Path(__file__).resolve().parent.parent
-SAMPLE = ROOT / "samples" / "taylor_pose.json"
-from conftest import BPY_PYTHONS as PYTHONS  # noqa: E402  (and the extension_zip fixture)
-
-
-def test_both_blender_builds_are_configured():
-    # the suite must exercise the oldest (4.2 LTS), 4.5 LTS (slotted actions) and the newest (5.0) bpy
-    if not PYTHONS:
-        pytest.skip("PHOTOPOSE_BPY_PYTHONS not set: run the suite with tools/test.sh")
-    versions = sorted(Path(p).parent.parent.name for p in PYTHONS)
-    assert versions == [".venv-bpy-4.2.0", ".venv-bpy-4.5.15", ".venv-bpy-5.0.1"]
-
-
-@pytest.mark.parametrize("python", PYTHONS or [None], ids=lambda p: Path(p).parent.parent.name if p else "none")
-def test_installed_extension_runs_its_core_and_unregisters_cleanly(python, extension_zip, tmp_path):
-    if python is None:
-        pytest.skip("no bpy venv configured (PHOTOPOSE_BPY_PYTHONS): run the suite with tools/test.sh")
-    out = subprocess.run([python, str(ROOT / "tests" / "blender" / "in_blender.py"), str(extension_zip),
-                          str(tmp_path / "user"), str(SAMPLE)], capture_output=True, text=True, timeout=300)
-    assert out.returncode == 0, out.stdout[-2000:] + out.stderr[-2000:]
-    assert "Traceback" not in out.stderr, out.stderr[-2000:]
-    line = next(l for l in out.stdout.splitlines() if l.startswith("RESULT "))
-    report = json.loads(line[len("RESULT "):])
-    assert report["install"] == ["FINISHED"]
-    assert report["enabled"] == [True, True] and report["reenabled"] == [True, True]
-    assert report["after_disable"] == [] and report["after_second_disable"] == []
-    assert report["draw_handlers_removed"]
-    assert (report["scene_props_before"], report["scene_props"], report["scene_props_after_disable"]) == \
-        (False, True, False)
-    assert report["numpy"].startswith("1.26")        # what Blender 4.2-5.0 ship
-    assert report["typed_error"] == "ScaleError"
-    assert len(report["empty_scene"]) == 24               # every operator the extension has
-    for name, outcome in report["empty_scene"].items():   # nothing to act on: unavailable or an error
-        assert outcome in (["poll"], ["ERROR"], ["CANCELLED"]), (name, outcome)
-
-    doc = json.loads(SAMPLE.read_text())
-    model = core.load_model(doc["model"])
-    here = reconstruct(model, parse_points(model, doc["points"]), s="min", near="auto").frame(0)
-    there = report["frame"]
-    assert there["near"] == here["near"] and there["inferred"] == here["inferred"]
-    assert there["s"] == pytest.approx(here["s"], rel=1e-12)
-    got = np.array([there["joints"][n] for n in model.joints])
-    want = np.array([here["joints"][n] for n in model.joints])
-    assert np.abs(got - want).max() < 1e-9 * model.height
-
-
-@pytest.mark.parametrize("python", PYTHONS or [None], ids=lambda p: Path(p).parent.parent.name if p else "none")
-def test_single_photo_end_to_end(python, extension_zip, tmp_path):
-    """add photo -> import keypoints -> auto near ends -> create rig, the slider, save/reload, bad input."""
-    if python is None:
-        pytest.skip("no bpy venv configured (PHOTOPOSE_BPY_PYTHONS): run the suite with tools/test.sh")
-    out = subprocess.run([python, str(ROOT / "tests" / "blender" / "e2e_single_photo.py"), str(extension_zip),
-                          str(tmp_path), str(SAMPLE)], capture_output=True, text=True, timeout=600)
-    assert out.returncode == 0, out.stdout[-3000:] + out.stderr[-3000:]
-    assert "Traceback" not in out.stderr, out.stderr[-3000:]
-    check_single_photo(json.loads(next(l for l in out.stdout.splitlines()
-                                       if l.startswith("RESULT "))[len("RESULT "):]))
 
 
 def check_single_photo(r: dict) -> None:
@@ -144,36 +77,6 @@ def check_single_photo(r: dict) -> None:
     assert r["reload"] == {"photo": True, "markers": sorted(model.observed), "near": True, "s": True, "rig": True}
 
 
-def test_blender_bench_script_runs():
-    """tools/bench_blender.py keeps working (it prints timings; nothing is asserted about them)."""
-    python = next((p for p in PYTHONS if "5.0.1" in p), None)
-    if python is None:
-        pytest.skip("no bpy 5.0.1 venv configured (PHOTOPOSE_BPY_PYTHONS): run the suite with tools/test.sh")
-    out = subprocess.run([python, str(ROOT / "tools" / "bench_blender.py")], capture_output=True, text=True,
-                         timeout=300, cwd=ROOT)
-    assert out.returncode == 0, out.stdout[-2000:] + out.stderr[-2000:]
-    assert "one update (solve + re-pose): median" in out.stdout and "core solve alone" in out.stdout
-
-
-WALK = ROOT / "samples" / "walk"
-
-
-@pytest.mark.parametrize("python", PYTHONS or [None], ids=lambda p: Path(p).parent.parent.name if p else "none")
-def test_photo_series_end_to_end(python, extension_zip, tmp_path):
-    """The batch command, re-baking, bad input, cancelling, and the series UI path (import a folder,
-    scrub, override a near end, Solve & Bake, export, save and reload)."""
-    if python is None:
-        pytest.skip("no bpy venv configured (PHOTOPOSE_BPY_PYTHONS): run the suite with tools/test.sh")
-    out_dir = tmp_path / "out"
-    out_dir.mkdir()
-    out = subprocess.run([python, str(ROOT / "tests" / "blender" / "e2e_series.py"), str(extension_zip),
-                          str(tmp_path / "user"), str(WALK), str(out_dir)], capture_output=True, text=True,
-                         timeout=600, cwd=ROOT / "tests" / "blender")
-    assert out.returncode == 0, out.stdout[-3000:] + out.stderr[-3000:]
-    assert "Traceback" not in out.stdout + out.stderr, (out.stdout + out.stderr)[-3000:]
-    check_series(json.loads(next(l for l in out.stdout.splitlines() if l.startswith("RESULT "))[len("RESULT "):]))
-
-
 def check_series(r: dict) -> None:
     """The assertions on ``tests/blender/e2e_series.py``'s report (any Blender build)."""
     assert r["batch_code"] == 0 and r["batch_files"] == [True, True, True]
@@ -231,29 +134,3 @@ def check_series(r: dict) -> None:
     assert "48 frames" in ui["movie_too_long"][1]
     assert ui["reload"]["frames"] == 48 and ui["reload"]["marker_error_px"] < 1e-3
     assert ui["reload"]["overrides"] == 1 and ui["reload"]["keys"] == [48]
-
-
-def test_demo_series_runs_and_reports_its_accuracy(extension_zip, tmp_path):
-    """tools/demo_series.py (the README's main job) writes its files and prints the accuracy."""
-    python = next((p for p in PYTHONS if "5.0.1" in p), None)
-    if python is None:
-        pytest.skip("no bpy 5.0.1 venv configured (PHOTOPOSE_BPY_PYTHONS): run the suite with tools/test.sh")
-    out = subprocess.run([python, str(ROOT / "tools" / "demo_series.py"), str(extension_zip), "--out", str(tmp_path)],
-                         capture_output=True, text=True, timeout=300, cwd=ROOT)
-    assert out.returncode == 0, out.stdout[-2000:] + out.stderr[-2000:]
-    assert "Traceback" not in out.stdout + out.stderr
-    for name in ("walk.blend", "walk.bvh", "overlay_0000.png", "overlay_0020.png", "novel_view.png"):
-        assert (tmp_path / name).stat().st_size > 0, name
-    assert "joint RMS: mean" in out.stdout and "near ends right:" in out.stdout
-    assert "inferred joints: left_elbow (frame 20)" in out.stdout
-
-
-def test_series_bench_script_runs():
-    """tools/bench_series.py keeps working on a short series (it prints timings; nothing is asserted)."""
-    python = next((p for p in PYTHONS if "5.0.1" in p), None)
-    if python is None:
-        pytest.skip("no bpy 5.0.1 venv configured (PHOTOPOSE_BPY_PYTHONS): run the suite with tools/test.sh")
-    out = subprocess.run([python, str(ROOT / "tools" / "bench_series.py"), "--frames", "300", "--insert-frames", "30"],
-                         capture_output=True, text=True, timeout=300, cwd=ROOT)
-    assert out.returncode == 0, out.stdout[-2000:] + out.stderr[-2000:]
-    assert "end to end:" in out.stdout and "keyframe_insert per frame" in out.stdout and "ratio" in out.stdout

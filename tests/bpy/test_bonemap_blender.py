@@ -13,8 +13,8 @@ from pathlib import Path
 
 import pytest
 
-ROOT = Path(__file__).resolve().parent.parent
-from conftest import BPY_PYTHONS as PYTHONS  # noqa: E402  (and the extension_zip fixture)
+from helpers import BPY_PYTHONS as PYTHONS, ROOT
+
 LIMBS = {"left_forearm", "left_upper_arm", "right_forearm", "right_upper_arm", "left_thigh", "left_foreleg",
          "right_thigh", "right_foreleg", "spine"}
 EXPECTED = {

@@ -8,14 +8,14 @@ from __future__ import annotations
 
 import json
 import struct
-from pathlib import Path
 
 import numpy as np
 import pytest
 
+from helpers import ROOT
 from core import load_model
 
-SERIES = Path(__file__).resolve().parents[1] / "samples" / "walk"
+SERIES = ROOT / "samples" / "walk"
 FRAMES = 48
 NOISE = 1.0 + 1e-3           # uniform [-1, 1] px, rounded to 0.001 px
 
