@@ -47,37 +47,37 @@ open(not_image, "w").write("not an image")
 out["bad_photo"] = call(bpy.ops.photo_pose.add_photo, filepath=not_image)
 out["bad_photo_objects_unchanged"] = len(bpy.data.objects) == objects_before
 out["add_photo"] = call(bpy.ops.photo_pose.add_photo, filepath=photo_path)
-conf = settings.figures[settings.figure_index]  # the figure the new photo made
-out["photo_is_image_empty"] = conf.photo is not None and conf.photo.empty_display_type == "IMAGE"
-out["scene_camera"] = scene.camera == conf.camera and conf.camera.data.type == "ORTHO"
+fig = settings.figures[settings.figure_index]  # the figure the new photo made
+out["photo_is_image_empty"] = fig.photo is not None and fig.photo.empty_display_type == "IMAGE"
+out["scene_camera"] = scene.camera == fig.camera and fig.camera.data.type == "ORTHO"
 out["import"] = call(bpy.ops.photo_pose.import_keypoints, filepath=sample)
 
 photo_io = harness.submodule("bridge.photo")
 single = harness.submodule("bridge.single")
-markers = photo_io.markers(conf.photo)
+markers = photo_io.markers(fig.photo)
 model = core_model.load_model("taylor_human")
 pixels = core_rec.parse_points(model, doc["points"])
 out["markers"] = sorted(markers)
 out["marker_pixel_error"] = max(
-    float(np.abs(np.array(photo_io.local_to_pixel(conf.photo, markers[j].location)) - pixels[k]).max())
+    float(np.abs(np.array(photo_io.local_to_pixel(fig.photo, markers[j].location)) - pixels[k]).max())
     for k, j in enumerate(model.observed))
 
 # The place_joints tool's event handling, driven with synthetic events.
 place = harness.submodule("operators.place")
-before_tool = {j: tuple(m.location) for j, m in photo_io.markers(conf.photo).items()}
-placer = place.JointPlacer(bpy.context, conf.photo, model.observed)
+before_tool = {j: tuple(m.location) for j, m in photo_io.markers(fig.photo).items()}
+placer = place.JointPlacer(bpy.context, fig.photo, model.observed)
 steps = [place.handle(placer, "LEFTMOUSE", "PRESS", False, (10.0, 20.0)),
          place.handle(placer, "LEFTMOUSE", "RELEASE", False, None),
          place.handle(placer, "RIGHTMOUSE", "PRESS", False, None),
          place.handle(placer, "MIDDLEMOUSE", "PRESS", False, None),
          place.handle(placer, "Z", "PRESS", True, None)]
 tool = {"steps": steps, "index_after_back": placer.index,
-        "first_moved": photo_io.local_to_pixel(conf.photo, photo_io.markers(conf.photo)[model.observed[0]].location),
-        "second_restored": model.observed[1] in photo_io.markers(conf.photo),
+        "first_moved": photo_io.local_to_pixel(fig.photo, photo_io.markers(fig.photo)[model.observed[0]].location),
+        "second_restored": model.observed[1] in photo_io.markers(fig.photo),
         "header": placer.header()}
 tool["esc"] = place.handle(placer, "ESC", "PRESS", False, None)
-tool["esc_restored"] = {j: tuple(m.location) for j, m in photo_io.markers(conf.photo).items()} == before_tool
-placer = place.JointPlacer(bpy.context, conf.photo, model.observed)
+tool["esc_restored"] = {j: tuple(m.location) for j, m in photo_io.markers(fig.photo).items()} == before_tool
+placer = place.JointPlacer(bpy.context, fig.photo, model.observed)
 clicks = {}
 for k, joint in enumerate(model.observed):
     if joint == "left_elbow":
@@ -86,9 +86,9 @@ for k, joint in enumerate(model.observed):
         clicks[joint] = tuple(float(c) for c in pixels[k])
         place.handle(placer, "LEFTMOUSE", "PRESS", False, clicks[joint])
 tool["enter"] = place.handle(placer, "RET", "PRESS", False, None)
-now = photo_io.markers(conf.photo)
+now = photo_io.markers(fig.photo)
 tool["skipped_has_no_marker"] = "left_elbow" not in now
-tool["click_error_px"] = max(float(np.abs(np.array(photo_io.local_to_pixel(conf.photo, now[j].location)) - p).max())
+tool["click_error_px"] = max(float(np.abs(np.array(photo_io.local_to_pixel(fig.photo, now[j].location)) - p).max())
                              for j, p in clicks.items())
 out["tool"] = tool
 out["hidden_elbow_solve"] = call(bpy.ops.photo_pose.auto_near_ends)  # the core infers the elbow
@@ -96,28 +96,28 @@ bpy.ops.photo_pose.import_keypoints(filepath=sample)  # back to the full set of 
 
 bad_keypoints = os.path.join(work, "bad.json")
 json.dump({"model": "taylor_human", "points": {"left_tail": [1, 2]}}, open(bad_keypoints, "w"))
-locations = {j: tuple(m.location) for j, m in photo_io.markers(conf.photo).items()}
+locations = {j: tuple(m.location) for j, m in photo_io.markers(fig.photo).items()}
 out["bad_import"] = call(bpy.ops.photo_pose.import_keypoints, filepath=bad_keypoints)
-out["bad_import_unchanged"] = {j: tuple(m.location) for j, m in photo_io.markers(conf.photo).items()} == locations
+out["bad_import_unchanged"] = {j: tuple(m.location) for j, m in photo_io.markers(fig.photo).items()} == locations
 
 bad_near = dict(doc, near={"left_forearm": "left_knee"})
 bad_near_path = os.path.join(work, "bad_near.json")
 json.dump(bad_near, open(bad_near_path, "w"))
 out["bad_near_import"] = call(bpy.ops.photo_pose.import_keypoints, filepath=bad_near_path)
-out["bad_near_unchanged"] = {j: tuple(m.location) for j, m in photo_io.markers(conf.photo).items()} == locations
+out["bad_near_unchanged"] = {j: tuple(m.location) for j, m in photo_io.markers(fig.photo).items()} == locations
 off_photo = dict(doc, points=dict(doc["points"], left_hand=[-50.0, 100.0]))
 off_path = os.path.join(work, "off_photo.json")
 json.dump(off_photo, open(off_path, "w"))
 out["off_photo_import"] = call(bpy.ops.photo_pose.import_keypoints, filepath=off_path)
-out["off_photo_unchanged"] = {j: tuple(m.location) for j, m in photo_io.markers(conf.photo).items()} == locations
-hand = photo_io.markers(conf.photo)["left_hand"]
+out["off_photo_unchanged"] = {j: tuple(m.location) for j, m in photo_io.markers(fig.photo).items()} == locations
+hand = photo_io.markers(fig.photo)["left_hand"]
 hand.location.x += 2.0  # the user drags it far off the photo
 out["off_photo_marker"] = call(bpy.ops.photo_pose.auto_near_ends)
 hand.location.x -= 2.0
 
 out["auto_near"] = call(bpy.ops.photo_pose.auto_near_ends)
 out["create_rig"] = call(bpy.ops.photo_pose.create_rig)
-rig = conf.rig
+rig = fig.rig
 
 
 def rig_joints():
@@ -133,15 +133,15 @@ def rig_joints():
 def compare(s: float):
     """Rig joints vs the core's reconstruction at s (same near ends), as the bridge never sees it:
     core frame (x right, y up, z to the viewer) -> world (X, Z, -Y), model units -> metres."""
-    near = np.array([item.near_b for item in conf.segments])
+    near = np.array([item.near_b for item in fig.segments])
     result = core_rec.reconstruct(model, pixels, s=s, near=near)
     got = rig_joints()
     names = [n for n in model.joints if n in got]
     J = np.array([result.joints[0, model.joint_index(n)] for n in names])
     R = np.array([tuple(got[n]) for n in names])
-    expected = (conf.height / model.height) * np.column_stack([J[:, 0], -J[:, 2], J[:, 1]])
-    shape_error = np.abs((R - R[0]) - (expected - expected[0])).max() / conf.height
-    cam = conf.camera
+    expected = (fig.height / model.height) * np.column_stack([J[:, 0], -J[:, 2], J[:, 1]])
+    shape_error = np.abs((R - R[0]) - (expected - expected[0])).max() / fig.height
+    cam = fig.camera
     reproj = []
     for n in names:
         if n in model.observed:
@@ -151,42 +151,42 @@ def compare(s: float):
     return float(shape_error), max(reproj)
 
 
-s_min = conf.s
+s_min = fig.s
 out["s_min"] = s_min
 out["at_s_min"] = compare(s_min)
 before = rig_joints()
-conf.s = 1.3 * s_min
+fig.s = 1.3 * s_min
 out["at_1.3"] = compare(1.3 * s_min)
 out["slider_moved_rig"] = max((rig_joints()[n] - before[n]).length for n in before)
-conf.s = 0.5 * s_min
-out["clamped_s"] = conf.s
-out["clamp_status"] = conf.status
+fig.s = 0.5 * s_min
+out["clamped_s"] = fig.s
+out["clamp_status"] = fig.status
 out["ranked_next"] = call(bpy.ops.photo_pose.ranked_near_ends, step=1)
 out["flip"] = call(bpy.ops.photo_pose.flip_near_end, segment="left_forearm")
-out["after_flip"] = compare(conf.s)
+out["after_flip"] = compare(fig.s)
 
 out["from_height"] = call(bpy.ops.photo_pose.scale_from_height, pixels=900.0)
-out["s_from_height"] = conf.s
+out["s_from_height"] = fig.s
 out["too_short"] = call(bpy.ops.photo_pose.scale_from_height, pixels=10.0)
-out["s_after_too_short"] = conf.s
-conf.s = 1.3 * s_min  # away from s_min, where float32 marker positions are amplified by the sqrt
-item = conf.segments["left_forearm"]
+out["s_after_too_short"] = fig.s
+fig.s = 1.3 * s_min  # away from s_min, where float32 marker positions are amplified by the sqrt
+item = fig.segments["left_forearm"]
 item.length = 16.0
-out["edited_status"] = conf.status
+out["edited_status"] = fig.status
 core_edited = model.with_lengths({"left_forearm": 16.0})
-in_scene = single.solve(conf)
+in_scene = single.solve(fig)
 result = core_rec.reconstruct(core_edited, pixels, s=float(in_scene.s[0]),  # s just above s_min: same s
-                              near=np.array([i.near_b for i in conf.segments]))
+                              near=np.array([i.near_b for i in fig.segments]))
 out["edited_solve_matches"] = bool(np.allclose(in_scene.joints, result.joints, atol=1e-3))  # float32 markers
 item.length = 14.0
-out["restored_status"] = conf.status
+out["restored_status"] = fig.status
 
 # The sidebar's draw code, against Blender's registry (bpy as a module never draws panels).
 import fake_layout  # noqa: E402
 
-conf.minima.add().s = conf.s
+fig.minima.add().s = fig.s
 for kind in ("closure", "angle", "perpendicular"):  # every branch of the constraint list's rows
-    conf.constraints.add().kind = kind
+    fig.constraints.add().kind = kind
 panel = getattr(bpy.types, "PHOTOPOSE_PT_main")
 try:
     drawn = fake_layout.draw_panel(panel)
@@ -194,63 +194,63 @@ try:
                     "lists": sorted({c[1] for c in drawn if c[0] == "list"})}
 except Exception as exc:  # noqa: BLE001 - reported to the test
     out["panel"] = {"ok": False, "error": f"{type(exc).__name__}: {exc}"}
-conf.minima.clear()
-conf.constraints.clear()
+fig.minima.clear()
+fig.constraints.clear()
 
 # The flip ghost: only the flipped forearm (elbow -> hand) would move.
-conf.segment_index = [item.name for item in conf.segments].index("left_forearm")
-ghost = single.ghost_lines(conf)
+fig.segment_index = [item.name for item in fig.segments].index("left_forearm")
+ghost = single.ghost_lines(fig)
 hand_now = rig_joints()["left_hand"]
 out["ghost"] = {"lines": len(ghost),
                 "hand_moves": min((p1 - hand_now).length for _, p1 in ghost) > 1e-4 if ghost else False,
                 "elbow_stays": all((p0 - rig_joints()["left_elbow"]).length < 1e-4 for p0, _ in ghost)}
-conf.segment_index = [item.name for item in conf.segments].index("spine")
-out["ghost_spine_lines"] = len(single.ghost_lines(conf))
+fig.segment_index = [item.name for item in fig.segments].index("spine")
+out["ghost_spine_lines"] = len(single.ghost_lines(fig))
 
 # A second photo is a second figure; the first keeps its markers, scale and pose.
 first_pose = {n: p.copy() for n, p in rig_joints().items()}
-first_s = conf.s
+first_s = fig.s
 out["second_photo"] = call(bpy.ops.photo_pose.add_photo, filepath=photo_path)
 second = settings.figures[settings.figure_index]
 out["second_import"] = call(bpy.ops.photo_pose.import_keypoints, filepath=sample)
 out["figures"] = {"count": len(settings.figures), "active": settings.figure_index,
-                  "second_has_own_photo": second.photo != conf.photo and len(photo_io.markers(second.photo)) == 12,
-                  "first_untouched": conf.s == first_s and max((rig_joints()[n] - p).length
+                  "second_has_own_photo": second.photo != fig.photo and len(photo_io.markers(second.photo)) == 12,
+                  "first_untouched": fig.s == first_s and max((rig_joints()[n] - p).length
                                                                for n, p in first_pose.items()) < 1e-9}
 settings.figure_index = 0
 
 blend = os.path.join(work, "scene.blend")
-near_saved = [item.near_b for item in conf.segments]
-s_saved = conf.s
+near_saved = [item.near_b for item in fig.segments]
+s_saved = fig.s
 bpy.ops.wm.save_as_mainfile(filepath=blend)
 bpy.ops.wm.open_mainfile(filepath=blend)
 scene = bpy.context.scene
-conf = scene.photo_pose.figures[scene.photo_pose.figure_index]
+fig = scene.photo_pose.figures[scene.photo_pose.figure_index]
 out["reload"] = {
-    "photo": conf.photo is not None and conf.photo.data is not None,
-    "markers": sorted(photo_io.markers(conf.photo)) if conf.photo else [],
-    "near": [item.near_b for item in conf.segments] == near_saved,
-    "s": abs(conf.s - s_saved) < 1e-12,
-    "rig": conf.rig is not None and len(conf.rig.pose.bones) == len(model.tree),
+    "photo": fig.photo is not None and fig.photo.data is not None,
+    "markers": sorted(photo_io.markers(fig.photo)) if fig.photo else [],
+    "near": [item.near_b for item in fig.segments] == near_saved,
+    "s": abs(fig.s - s_saved) < 1e-12,
+    "rig": fig.rig is not None and len(fig.rig.pose.bones) == len(model.tree),
 }
-rig = conf.rig
-out["after_reload"] = compare(conf.s)
+rig = fig.rig
+out["after_reload"] = compare(fig.s)
 
 # Constraints pin s: the sample's spine is perpendicular to its shoulder line, seen at 6 px per unit
 # (pixels rounded to 0.1 px).
 out["reimport"] = call(bpy.ops.photo_pose.import_keypoints, filepath=sample)  # the file's true near ends
 out["add_constraint"] = call(bpy.ops.photo_pose.add_constraint)
-constraint = conf.constraints[0]
+constraint = fig.constraints[0]
 constraint.kind = "perpendicular"
 constraint.segments = "spine, shoulder_girdle"
 out["solve_scale"] = call(bpy.ops.photo_pose.solve_scale)
-out["solved_s"] = conf.s
-out["minima"] = [(m.s, m.residual) for m in conf.minima]
-out["use_last"] = call(bpy.ops.photo_pose.use_minimum, index=len(conf.minima) - 1)
+out["solved_s"] = fig.s
+out["minima"] = [(m.s, m.residual) for m in fig.minima]
+out["use_last"] = call(bpy.ops.photo_pose.use_minimum, index=len(fig.minima) - 1)
 bpy.ops.photo_pose.add_constraint()
 out["remove_constraint"] = call(bpy.ops.photo_pose.remove_constraint)
-out["constraints_left"] = len(conf.constraints)
-out["s_after_use_last"] = conf.s
+out["constraints_left"] = len(fig.constraints)
+out["s_after_use_last"] = fig.s
 constraint.kind = "coplanar"
 constraint.joints = "left_shoulder, right_shoulder, left_hip, left_tail"
 out["bad_constraint"] = call(bpy.ops.photo_pose.solve_scale)
@@ -258,32 +258,32 @@ out["bad_constraint"] = call(bpy.ops.photo_pose.solve_scale)
 # A JSON model: bad files are refused and change nothing; a good one is kept in the scene.
 bad_model = os.path.join(work, "bad_model.json")
 open(bad_model, "w").write('{"name": "x", "joints": ["a", "b"], "segments": [{"name": "s", "joints": ["a", "c"], "length": 1}]}')
-model_before = conf.model
+model_before = fig.model
 out["bad_model"] = call(bpy.ops.photo_pose.load_model, filepath=bad_model)
-out["bad_model_unchanged"] = conf.model == model_before
+out["bad_model_unchanged"] = fig.model == model_before
 good_model = os.path.join(work, "long_arms.json")
 custom = model.with_lengths({"left_forearm": 17.0, "right_forearm": 17.0}).to_dict()
 custom["name"] = "long_arms"
 json.dump(custom, open(good_model, "w"))
 out["load_model"] = call(bpy.ops.photo_pose.load_model, filepath=good_model)
-out["custom_lengths"] = [round(item.length, 6) for item in conf.segments][:3]
+out["custom_lengths"] = [round(item.length, 6) for item in fig.segments][:3]
 keypoints = json.load(open(sample))
 keypoints["model"] = "long_arms"
 custom_keypoints = os.path.join(work, "long_arms_points.json")
 json.dump(keypoints, open(custom_keypoints, "w"))
 out["import_custom"] = call(bpy.ops.photo_pose.import_keypoints, filepath=custom_keypoints)
-out["custom_rig_mismatch_status"] = conf.status
+out["custom_rig_mismatch_status"] = fig.status
 
 # The user deletes the rig: everything else keeps working.
-bpy.data.objects.remove(conf.rig)
-out["rig_deleted"] = {"pointer_cleared": conf.rig is None, "solve": call(bpy.ops.photo_pose.auto_near_ends)[0]}
+bpy.data.objects.remove(fig.rig)
+out["rig_deleted"] = {"pointer_cleared": fig.rig is None, "solve": call(bpy.ops.photo_pose.auto_near_ends)[0]}
 
 # The photo missing from disk on reopen: a clear message naming it, nothing changed.
 bpy.ops.wm.save_as_mainfile(filepath=blend)
 os.remove(photo_path)
 bpy.ops.wm.open_mainfile(filepath=blend)
-conf = bpy.context.scene.photo_pose.figures[0]
-near_before = [item.near_b for item in conf.segments]
+fig = bpy.context.scene.photo_pose.figures[0]
+near_before = [item.near_b for item in fig.segments]
 out["missing_photo"] = call(bpy.ops.photo_pose.auto_near_ends)
-out["missing_photo_unchanged"] = [item.near_b for item in conf.segments] == near_before
+out["missing_photo_unchanged"] = [item.near_b for item in fig.segments] == near_before
 print("RESULT " + json.dumps(out))

@@ -120,41 +120,41 @@ def last_operator() -> dict | None:
             "properties": {k: v for k, v in props.items() if isinstance(v, (str, int, float, bool))}}
 
 
-def rig_pixels(conf) -> dict:
+def rig_pixels(fig) -> dict:
     """Each joint of the rig, through the figure's camera, in photo pixels (origin top left)."""
-    if conf.rig is None:
+    if fig.rig is None:
         return {}
     bpy.context.view_layer.update()
-    model = harness.submodule("core.model").load_model(conf.model)
-    width, height = conf.photo.data.size
+    model = harness.submodule("core.model").load_model(fig.model)
+    width, height = fig.photo.data.size
     joints = {}
     for seg in model.tree:
-        bone = conf.rig.pose.bones.get(seg.name)
+        bone = fig.rig.pose.bones.get(seg.name)
         if bone is None:
             continue
         for joint, point in ((seg.a, bone.head), (seg.b, bone.tail)):
-            p = world_to_camera_view(bpy.context.scene, conf.camera, conf.rig.matrix_world @ point)
+            p = world_to_camera_view(bpy.context.scene, fig.camera, fig.rig.matrix_world @ point)
             joints[joint] = [p.x * width, (1 - p.y) * height]
     return joints
 
 
 def state() -> dict:
-    conf = figure()
+    fig = figure()
     photo_io = harness.submodule("bridge.photo")
-    markers = {j: list(photo_io.local_to_pixel(conf.photo, m.location)) for j, m in photo_io.markers(conf.photo).items()}
-    rig = rig_pixels(conf)
+    markers = {j: list(photo_io.local_to_pixel(fig.photo, m.location)) for j, m in photo_io.markers(fig.photo).items()}
+    rig = rig_pixels(fig)
     reprojection = [max(abs(a - b) for a, b in zip(rig[j], p)) for j, p in markers.items() if j in rig]
     return {
         "markers": markers,
-        "near": {item.name: item.near_b for item in conf.segments},
-        "s": conf.s,
-        "s_min": conf.get("s_min_value", 0.0),
-        "status": conf.status,
-        "rig": conf.rig.name if conf.rig is not None else None,
-        "bones": len(conf.rig.pose.bones) if conf.rig is not None else 0,
-        "pose": [list(b.rotation_quaternion) for b in conf.rig.pose.bones] if conf.rig is not None else [],
+        "near": {item.name: item.near_b for item in fig.segments},
+        "s": fig.s,
+        "s_min": fig.get("s_min_value", 0.0),
+        "status": fig.status,
+        "rig": fig.rig.name if fig.rig is not None else None,
+        "bones": len(fig.rig.pose.bones) if fig.rig is not None else 0,
+        "pose": [list(b.rotation_quaternion) for b in fig.rig.pose.bones] if fig.rig is not None else [],
         "rig_reprojection_px": max(reprojection) if reprojection else None,
-        "segment_index": conf.segment_index,
+        "segment_index": fig.segment_index,
         "view": view3d()[1].spaces.active.region_3d.view_perspective,
         "selected": sorted(o.name for o in bpy.context.selected_objects),
         "operator": last_operator(),
