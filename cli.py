@@ -138,7 +138,8 @@ def batch(args: argparse.Namespace, progress: Callable[[str, int, int], None]) -
     elif rig is not None:
         rig_io.check_rig(rig, model)
     progress("read", len(loaded), len(loaded))
-    settings = bake.SeriesSettings(model, loaded.frames, loaded.points, loaded.confidence, scale=parse_scale(args.scale, "--scale", ("min", "constant", "smoothed")),
+    scale = parse_scale(args.scale, "--scale", ("min", "constant", "smoothed"))
+    settings = bake.SeriesSettings(model, loaded.frames, loaded.points, loaded.confidence, scale=scale,
                                    continuity=args.continuity, smooth=args.smooth,
                                    root_motion=not args.no_root_motion, ground=args.ground,
                                    frame_start=args.frame_start, frame_step=args.step, height_m=height,

@@ -10,7 +10,7 @@ the photo's scale, the per-frame choices and the flags), and :func:`solve_and_ba
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from typing import Any, Callable, Iterator, Mapping
 
 import bpy
@@ -225,15 +225,13 @@ def bake_solved(context: bpy.types.Context, settings: SeriesSettings, result: Se
         rig = rig_io.create_rig(context, model, settings.height_m, settings.rig_name)
         if fig is not None:
             fig.rig = rig
+    stage = Stage(settings.height_m, root_motion=settings.root_motion, ground=0.0 if settings.ground else None)
     if fig is not None:
         photo = figure.photo_of(fig)
         s_ref = max(fig.s, figure.s_min(fig)) or float(result.s[0])
         single.apply_scale(fig, model, s_ref)
         context.view_layer.update()
-        stage = Stage(settings.height_m, photo=photo, depth=single.depth(photo, model, s_ref),
-                      root_motion=settings.root_motion, ground=0.0 if settings.ground else None)
-    else:
-        stage = Stage(settings.height_m, root_motion=settings.root_motion, ground=0.0 if settings.ground else None)
+        stage = replace(stage, photo=photo, depth=single.depth(photo, model, s_ref))
     world = targets(model, result, stage)
     frames = settings.scene_frames(result.frames)
     keys = bake(rig, model, frames, world, settings.smooth, settings.bone_map)
