@@ -1,6 +1,7 @@
 """``python3 -m bench``: the benchmarks and evaluations (print; never assert).
 
-Sub-commands: ``perf`` (was ``python3 -m core bench``), ``table1``, ``nearends``, ``seriesbench``.
+Sub-commands: ``perf`` (was ``python3 -m core bench``), ``table1``, ``nearends``, ``seriesbench``,
+``priorbench``, ``train-prior``.
 Bad input prints one message on stderr and exits with status 2.
 """
 
@@ -46,6 +47,10 @@ def build_parser() -> argparse.ArgumentParser:
     perf.set_defaults(run=_perf)
     sub.add_parser("nearends", add_help=False,
                    help="near-end ranking accuracy on a BVH motion capture clip (--bvh FILE; see --help)")
+    sub.add_parser("priorbench", add_help=False,
+                   help="the learned near-end prior, leaving whole subjects out (--corpus FILE; see --help)")
+    sub.add_parser("train-prior", add_help=False,
+                   help="fit the learned near-end prior to a motion-capture corpus (--corpus FILE; see --help)")
     sub.add_parser("seriesbench", add_help=False,
                    help="a BVH clip filmed by fixed cameras: near ends over a series vs frame by frame")
     return parser
@@ -57,6 +62,12 @@ def main(argv: Sequence[str] | None = None) -> int:
         if argv[:1] == ["nearends"]:  # their options belong to their modules
             from .nearends import main as bench_main
             return bench_main(argv[1:])
+        if argv[:1] == ["priorbench"]:
+            from .priorbench import main as bench_main
+            return bench_main(argv[1:])
+        if argv[:1] == ["train-prior"]:
+            from .train_prior import main as train_main
+            return train_main(argv[1:])
         if argv[:1] == ["seriesbench"]:
             from .seriesbench import main as bench_main
             return bench_main(argv[1:])

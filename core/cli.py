@@ -103,7 +103,31 @@ def _reconstruct(args: argparse.Namespace) -> dict[str, Any]:
                      jsonio.finite_number(size[1], f"{where}: image height") / 2]
     result = reconstruct(model, points, s=parse_scale(args.s, "--s", parallel=True), near=near, aspect=aspect, clamp=args.clamp,
                          focal=focal, principal=principal)
-    return result.frame(0)
+    out = result.frame(0)
+    if args.alternatives:
+        out["alternatives"] = _alternatives(model, result, points, aspect, args.alternatives)
+    return out
+
+
+def _alternatives(model: Any, result: Any, points: np.ndarray, aspect: float, top: int) -> list[dict[str, Any]]:
+    """The ``top`` most plausible near-end combinations of the (completed) frame, with the prior's
+    penalty and probability; with a focal length, ranked in the orthographic approximation."""
+    from .rank import ranking
+    from .solve import solver
+
+    if top < 1:
+        raise InputError(f"--alternatives must be a whole number >= 1, got {top}")
+    if result.focal is None:
+        s = result.s[:1]
+        plane = solver.image_plane(model, solver.reproject(model, result.joints[:1], s, aspect), aspect)
+    else:
+        plane = solver.image_plane(model, points[None], aspect)
+        s = solver.s_min(model, plane)[0]
+    ranked = ranking.rank(model, plane[0], float(s[0]), top=top)
+    log_z = float(ranking.log_partition(model, plane, s)[0])
+    return [{"near": solver.near_to_dict(model, row), "penalty": round(float(score), 6),
+             "probability": round(float(np.exp(-score - log_z)), 6)}
+            for row, score in zip(ranked.near, ranked.scores)]
 
 
 def _models(_: argparse.Namespace) -> str:
@@ -148,6 +172,8 @@ def build_parser() -> argparse.ArgumentParser:
     rec.add_argument("--clamp", action="store_true", help="raise s below s_min to s_min instead of failing")
     rec.add_argument("--min-confidence", type=float, default=None,
                      help="points given as [u, v, confidence] below this count as missing (inferred)")
+    rec.add_argument("--alternatives", type=int, default=0, metavar="N",
+                     help="also list the N most plausible near-end combinations with penalty and probability")
     rec.set_defaults(run=_reconstruct)
     sub.add_parser("models", help="list the bundled models").set_defaults(run=_models)
     kp = sub.add_parser("keypoints", help="load a keypoint series (OpenPose, COCO, MediaPipe, CSV); "

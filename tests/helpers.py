@@ -59,6 +59,17 @@ MANY = settings(max_examples=120 * _SOAK, deadline=None, suppress_health_check=Q
 HUMAN = load_model("taylor_human")
 
 
+def _hand_made(model: Model) -> Model:
+    data = model.to_dict()
+    data["prior"].pop("learned", None)
+    data["prior"]["view"] = {"lower_end_farther": 0.02}   # the presets' hand-made prior before human12
+    return Model.from_dict(dict(data, name=f"{model.name}_hand_made"), source="tests")
+
+
+#: taylor_human ranked by the hand-made prior alone (no learned network): tests of that prior.
+HAND_HUMAN = _hand_made(HUMAN)
+
+
 #: The Pythons of the bpy venvs made by tools/setup.sh (Blender as a module), from tools/test.sh.
 BPY_PYTHONS = [p for p in os.environ.get("PHOTOPOSE_BPY_PYTHONS", "").split(os.pathsep) if p]
 

@@ -189,7 +189,8 @@ def test_built_zip_holds_the_extension_and_no_dev_files(tmp_path):
     for required in ("blender_manifest.toml", "__init__.py", "operators/__init__.py", "panels/__init__.py",
                      "properties.py", "bridge/__init__.py", "bridge/rig.py",
                      "core/__init__.py", "core/solve/solver.py", "core/model/presets/taylor_human.json",
-                     "core/keypoints/formats/openpose_body25.json", "core/rigging/rigmaps/rigify_metarig.json"):
+                     "core/keypoints/formats/openpose_body25.json", "core/rigging/rigmaps/rigify_metarig.json",
+                     "core/rank/data/human12.npz", "core/rank/data/human12.md"):
         assert required in names
     for name in names:
         top = name.split("/")[0]

@@ -10,8 +10,8 @@ the core imports models from here.
 """
 
 from .library import PRESET_PACKAGE, load_model, preset_names  # noqa: F401
-from .parts import TORSO_DIRECTIONS, Hinge, Limit, Prior, Segment, Twist  # noqa: F401
+from .parts import LEARNED_JOINTS, TORSO_DIRECTIONS, Hinge, Learned, Limit, Prior, Segment, Twist  # noqa: F401
 from .skeleton import Model  # noqa: F401
 
-__all__ = ["Segment", "Hinge", "Limit", "Twist", "Prior", "Model", "load_model", "preset_names",
-           "TORSO_DIRECTIONS"]
+__all__ = ["Segment", "Hinge", "Limit", "Twist", "Prior", "Learned", "LEARNED_JOINTS", "Model", "load_model",
+           "preset_names", "TORSO_DIRECTIONS"]

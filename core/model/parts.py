@@ -7,6 +7,11 @@ from typing import Mapping
 
 #: The torso-frame directions a prior term may name.
 TORSO_DIRECTIONS = ("up", "down", "left", "right", "forward", "backward")
+#: The canonical body a learned prior reads (``taylor_human`` names): twelve points every human
+#: keypoint layout has, then the two girdle midpoints (optional in a mapping; see :class:`Learned`).
+LEARNED_JOINTS = ("left_shoulder", "left_elbow", "left_hand", "right_shoulder", "right_elbow",
+                  "right_hand", "left_hip", "left_knee", "left_foot", "right_hip", "right_knee",
+                  "right_foot", "shoulder_center", "hip_center")
 
 
 @dataclass(frozen=True)
@@ -58,6 +63,19 @@ class Twist:
 
 
 @dataclass(frozen=True)
+class Learned:
+    """A learned near-end prior (``core/rank/data/<network>.npz``) bound to a model.
+
+    ``joints`` pairs each canonical joint of :data:`LEARNED_JOINTS` with the
+    model's joint at that place (the twelve points are required; a girdle
+    midpoint may be paired with, say, OpenPose's ``neck`` or ``mid_hip``).
+    """
+
+    network: str
+    joints: tuple[tuple[str, str], ...]
+
+
+@dataclass(frozen=True)
 class Prior:
     """Plausibility knowledge used to rank near-end choices and infer hidden joints."""
 
@@ -69,3 +87,5 @@ class Prior:
     rest: Mapping[str, str] = field(default_factory=dict)
     #: Weight of the "camera above" view term: a segment's lower end is usually the farther one.
     view: float = 0.0
+    #: The learned prior, when the model has one; its network's scores are added to the terms above.
+    learned: Learned | None = None

@@ -13,7 +13,7 @@ import numpy as np
 
 from .. import jsonio
 from ..errors import ModelError
-from .parts import TORSO_DIRECTIONS, Hinge, Limit, Prior, Segment, Twist
+from .parts import LEARNED_JOINTS, TORSO_DIRECTIONS, Hinge, Learned, Limit, Prior, Segment, Twist
 
 
 def _name(value: Any, what: str, source: str) -> str:
@@ -246,10 +246,44 @@ def _parse_prior(raw: Any, joints: set[str], segments: Sequence[Segment], where:
     if not isinstance(view, dict) or set(view) - {"lower_end_farther"}:
         raise ModelError(f"{where}: 'view' must be {{\"lower_end_farther\": weight}}")
     view_weight = _positive(view.get("lower_end_farther"), "view 'lower_end_farther'", where, 0.0)
-    unknown = sorted(set(raw) - {"torso", "hinges", "limits", "twists", "rest", "view"})
+    unknown = sorted(set(raw) - {"torso", "hinges", "limits", "twists", "rest", "view", "learned"})
     if unknown:
         raise ModelError(f"{where}: unknown key(s) {', '.join(map(repr, unknown))}")
-    return Prior(up, left, tuple(hinges), tuple(limits), tuple(twists), rest, view_weight)
+    learned = _parse_learned(raw["learned"], joints, where) if "learned" in raw else None
+    return Prior(up, left, tuple(hinges), tuple(limits), tuple(twists), rest, view_weight, learned)
+
+
+def _parse_learned(raw: Any, joints: set[str], where: str) -> Learned:
+    """``{"network": name, "joints": {canonical joint: model joint}}``; unnamed canonical joints
+    default to the model's joint of the same name."""
+    where = f"{where} 'learned'"
+    if not isinstance(raw, dict) or set(raw) - {"network", "joints"}:
+        raise ModelError(f"{where}: must be {{\"network\": name, \"joints\": {{canonical: joint}}}}")
+    network = _name(raw.get("network"), "'network'", where)
+    if not network.isidentifier():
+        raise ModelError(f"{where}: 'network' must be a plain name like 'human12', got {network!r}")
+    given = raw.get("joints", {})
+    if not isinstance(given, dict):
+        raise ModelError(f"{where}: 'joints' must be an object {{canonical joint: model joint}}")
+    for key in given:
+        if key not in LEARNED_JOINTS:
+            raise ModelError(f"{where}: '{key}' is not a canonical joint (one of {', '.join(LEARNED_JOINTS)})")
+    pairs = []
+    for canonical in LEARNED_JOINTS:
+        joint = given.get(canonical, canonical if canonical in joints else None)
+        if joint is None:
+            if canonical in LEARNED_JOINTS[:12]:
+                raise ModelError(f"{where}: canonical joint '{canonical}' has no joint of the model; "
+                                 f"name one in 'joints'")
+            continue
+        joint = _name(joint, f"joint for '{canonical}'", where)
+        if joint not in joints:
+            raise ModelError(f"{where}: canonical joint '{canonical}' names unknown joint '{joint}'")
+        pairs.append((canonical, joint))
+    mapped = [j for _, j in pairs]
+    if len(set(mapped)) != len(mapped):
+        raise ModelError(f"{where}: a model joint stands for two canonical joints")
+    return Learned(network, tuple(pairs))
 
 
 def prior_to_dict(prior: Prior) -> dict[str, Any]:
@@ -268,6 +302,9 @@ def prior_to_dict(prior: Prior) -> dict[str, Any]:
         data["rest"] = dict(prior.rest)
     if prior.view:
         data["view"] = {"lower_end_farther": prior.view}
+    if prior.learned is not None:
+        data["learned"] = {"network": prior.learned.network,
+                           "joints": {c: j for c, j in prior.learned.joints if c != j}}
     return data
 
 

@@ -13,9 +13,14 @@ import numpy as np
 
 from ..errors import InputError
 from ..model import Model
+from . import learned
 from .prior import frame_dependencies, term_dependencies, term_values
 from ..solve.solver import assemble, depth_magnitudes
 
+#: A chosen near end less likely than this to be right is worth a look ("check first") ...
+UNCERTAIN = 0.8
+#: ... when its segment is at least this foreshortened (``|dz| / length``): a flip then shows.
+MATTERS = 0.2
 #: Enumerating 2^S combinations beyond this many segments is refused.
 MAX_ENUMERATED = 16
 _CHUNK_CELLS = 4_000_000  # frames x combinations x joints per vectorized batch
@@ -46,18 +51,28 @@ def combination_poses(model: Model, plane: np.ndarray, s: np.ndarray,
     return assemble(model, plane, s, dz)
 
 
+def _gather(cost: np.ndarray, rows: np.ndarray) -> np.ndarray:
+    """Sum over segments of per-flag costs ``(F, S, 2)`` for near-end ``rows`` ``(C, S)``: ``(F, C)``."""
+    return cost[:, :, 0].sum(-1)[:, None] + (cost[:, :, 1] - cost[:, :, 0]) @ rows.T.astype(float)
+
+
 def scores(model: Model, plane: np.ndarray, s: np.ndarray, rows: np.ndarray,
            previous: np.ndarray | None = None) -> np.ndarray:
     """Prior penalty of near-end ``rows`` ``(C, S)`` for ``F`` frames: ``(F, C)``.
 
-    Equal to ``penalty(combination_poses(...))`` but factorized: each prior term
-    depends on a few segments only (:func:`core.prior.term_dependencies`), so
-    it is evaluated on the ``2^d`` settings of those and gathered, instead of
-    on every full combination.
+    Equal to ``penalty(combination_poses(...))`` (plus the learned prior's
+    ``-log P``, with the hand-made terms weighted, when the model has one) but
+    factorized: each prior term depends on a few segments only
+    (:func:`core.prior.term_dependencies`), so it is evaluated on the ``2^d``
+    settings of those and gathered, instead of on every full combination.
     """
     deps = term_dependencies(model, previous is not None)
+    learnt = learned.unary(model, plane)
+    hand = 1.0 if learnt is None else learnt[1]
+    total = np.zeros((plane.shape[0], len(rows))) if learnt is None else _gather(learnt[0], rows)
     if not deps:
-        return np.zeros((plane.shape[0], len(rows)))
+        return total
+    prior_terms = len(deps) - (len(model.tree) if previous is not None else 0)
     blocks, codes = [], []
     for dep in deps:
         sub = np.zeros((1 << len(dep), rows.shape[1]), dtype=bool)
@@ -66,10 +81,10 @@ def scores(model: Model, plane: np.ndarray, s: np.ndarray, rows: np.ndarray,
         codes.append(rows[:, dep].astype(np.intp) @ (1 << np.arange(len(dep))))
     probes = np.concatenate(blocks)
     values = term_values(model, combination_poses(model, plane, s, probes), previous)
-    total = np.zeros((plane.shape[0], len(rows)))
     start = 0
     for t, (block, code) in enumerate(zip(blocks, codes)):
-        total += values[:, start:start + len(block), t][:, code]
+        weight = hand if t < prior_terms else 1.0
+        total += weight * values[:, start:start + len(block), t][:, code]
         start += len(block)
     return total
 
@@ -152,8 +167,11 @@ def factor_tables(model: Model, plane: np.ndarray, s: np.ndarray,
     """:class:`Factors` of ``F`` frames (image planes ``(F, J, 2)``, scales ``(F,)``)."""
     count = len(model.tree)
     deps = term_dependencies(model, previous is not None)
+    learnt = learned.unary(model, plane)
+    hand = 1.0 if learnt is None else learnt[1]
+    scored = () if learnt is None else tuple(np.array([k]) for k in learned.binding(model).segments)
     hub = [int(k) for k in frame_dependencies(model)]
-    groups = _components(model, set(hub), deps)
+    groups = _components(model, set(hub), deps + scored)
     if len(hub) > MAX_ENUMERATED or any(len(hub) + len(g) > MAX_ENUMERATED for g in groups):
         raise InputError(f"model '{model.name}': its prior links too many segments to rank exactly")
     group_of_term = []
@@ -179,12 +197,18 @@ def factor_tables(model: Model, plane: np.ndarray, s: np.ndarray,
     def block_sum(rows: np.ndarray, group: int) -> np.ndarray:
         """Sum of the terms of ``group`` (-1: the hub's own) over probe ``rows``: ``(F, P)``."""
         mask = group_of_term == group
+        out = np.zeros((frames, len(rows)))
+        if learnt is not None:   # the learned prior's cost of the block's own segments
+            own = np.array([k in hub for k in range(count)]) if group < 0 else \
+                np.isin(np.arange(count), groups[group])
+            out += _gather(np.where(own[None, :, None], learnt[0], 0.0), rows)
         if not mask.any():
-            return np.zeros((frames, len(rows)))
+            return out
         poses = combination_poses(model, plane, s, rows)
+        weight = np.where(np.arange(len(deps)) < prior_terms, hand, 1.0)[mask]
         if previous is not None:  # continuity terms: evaluate everything, keep the block's
-            return term_values(model, poses, previous)[..., mask].sum(-1)
-        return term_values(model, poses, None, mask[:prior_terms]).sum(-1)
+            return out + (term_values(model, poses, previous)[..., mask] * weight).sum(-1)
+        return out + hand * term_values(model, poses, None, mask[:prior_terms]).sum(-1)
 
     hub_only = block_sum(probes[0], -1)
     tables = [block_sum(block, i).reshape(frames, len(hub_rows), len(local))
@@ -267,3 +291,56 @@ def best_per_frame(model: Model, plane: np.ndarray, s: np.ndarray,
         best[start:stop] = rows[k]
         value[start:stop] = frame_scores[np.arange(stop - start), k]
     return best, value
+
+
+def _logsumexp(values: np.ndarray, axis: int) -> np.ndarray:
+    top = np.max(values, axis=axis, keepdims=True)
+    top = np.where(np.isfinite(top), top, 0.0)
+    return (top + np.log(np.exp(values - top).sum(axis=axis, keepdims=True))).squeeze(axis)
+
+
+def _posterior(f: Factors) -> tuple[list[np.ndarray], np.ndarray]:
+    """Each limb group's ``log sum exp(-table)`` per hub setting, and the hub's log weights."""
+    group_log = [_logsumexp(-t, -1) for t in f.tables]                  # (F, 2^h) each
+    hub_log = -f.hub_only + (sum(group_log) if group_log else 0.0)
+    return group_log, hub_log
+
+
+def log_partition(model: Model, plane: np.ndarray, s: np.ndarray) -> np.ndarray:
+    """``log sum exp(-score)`` over all ``2^S`` combinations of each frame ``(F,)``: the
+    probability of a combination is ``exp(-score - log_partition)``."""
+    f = factor_tables(model, plane, np.asarray(s, float))
+    return _logsumexp(_posterior(f)[1], -1) + len(f.free) * np.log(2.0)
+
+
+def marginals(model: Model, plane: np.ndarray, s: np.ndarray) -> np.ndarray:
+    """``P(b nearer)`` of every frame and tree segment ``(F, S)``, the score read as ``-log`` of a
+    probability over all ``2^S`` combinations (``exp(-score)``, normalized), computed exactly
+    from :func:`factor_tables`.
+
+    With a learned prior the scores are the network's negative log-likelihoods
+    plus the weighted hand-made terms, so these are calibrated probabilities
+    (``python3 -m bench priorbench`` measures how well).  With the hand-made
+    prior alone they only say how strongly its terms separate the two choices.
+    A segment no term or network reads gets 0.5.
+    """
+    return factor_marginals(factor_tables(model, plane, np.asarray(s, float)), len(model.tree))
+
+
+def factor_marginals(f: Factors, segments: int) -> np.ndarray:
+    """:func:`marginals` from already computed :class:`Factors` (``segments``: the tree's size)."""
+    group_log, hub_log = _posterior(f)
+    out = np.full((f.hub_only.shape[0], segments), 0.5)
+    hub_p = np.exp(hub_log - _logsumexp(hub_log, -1)[:, None])          # (F, 2^h)
+    if f.hub:
+        out[:, list(f.hub)] = hub_p @ f.hub_rows.astype(float)
+    for table, log_z, group, rows in zip(f.tables, group_log, f.groups, f.group_rows):
+        within = np.exp(-table - log_z[..., None])                      # (F, 2^h, 2^g)
+        out[:, list(group)] = np.einsum("fh,fhx,xi->fi", hub_p, within, rows.astype(float))
+    return np.clip(out, 0.0, 1.0)
+
+
+def confidence(model: Model, plane: np.ndarray, s: np.ndarray, near: np.ndarray) -> np.ndarray:
+    """Probability that each chosen near end (``near`` ``(F, S)``) is the right one, ``(F, S)``."""
+    p = marginals(model, plane, s)
+    return np.where(near, p, 1.0 - p)

@@ -31,12 +31,15 @@ from ..errors import InferenceError, InputError, ScaleError
 from ..model import Model
 from ..rank.prior import CONTINUITY_WEIGHT
 from ..solve import occlusion, solver
-from ..rank import ranking
+from ..rank import learned, ranking
 
 #: Named policies for the per-frame scale ``s``.
 SCALE_POLICIES = ("min", "constant", "smoothed")
 #: A segment whose ``|dz|`` is below this fraction of its length barely changes when flipped.
-FLIP_MATTERS = 0.2
+FLIP_MATTERS = ranking.MATTERS
+#: A frame is flagged "uncertain" when a segment that matters was chosen with less confidence than this
+#: (the frame's own photo alone; continuity often settles it, so these are the frames to check first).
+UNCERTAIN = ranking.UNCERTAIN
 _FORBIDDEN = np.inf
 _CHUNK = 512  # frames per vectorized block
 
@@ -46,7 +49,7 @@ class Flag:
     """Something the user should look at on ``frame`` (a frame number)."""
 
     frame: int
-    kind: str      # "flip", "inferred", "confidence", "override", "skipped"
+    kind: str      # "flip", "inferred", "confidence", "uncertain", "override", "skipped"
     detail: str
 
     def __str__(self) -> str:
@@ -70,6 +73,8 @@ class Series:
     flags: tuple[Flag, ...]
     skipped: tuple[Flag, ...]
     sweeps: int = 0
+    #: (F, S) each frame's own probability that the chosen near end is right (its photo alone)
+    confidence: np.ndarray | None = None
 
     def flagged_frames(self) -> list[int]:
         return sorted({f.frame for f in self.flags})
@@ -186,17 +191,19 @@ def choose_near(model: Model, plane: np.ndarray, s: np.ndarray, frames: np.ndarr
                 ) -> Iterator[tuple[int, int]]:
     """Generator: near ends ``(F, S)`` of complete image planes, jointly over the series.
 
-    Yields ``(frames done, total)`` while scoring; returns ``(near, scores, sweeps)``.
+    Yields ``(frames done, total)`` while scoring; returns ``(near, scores, sweeps, marginals)``,
+    ``marginals`` ``(F, S)`` each frame's own ``P(b nearer)`` (:func:`core.rank.ranking.marginals`).
     ``continuity`` scales :data:`core.prior.CONTINUITY_WEIGHT` (0: frames independent).
     ``fixed``/``value`` ``(F, S)``: the user's overrides, which are kept.
     """
     count, segs = plane.shape[0], len(model.tree)
     fixed = np.zeros((count, segs), bool) if fixed is None else fixed
     value = np.ones((count, segs), bool) if value is None else value
-    hub_only, tables, factors = [], [], None
+    hub_only, tables, factors, marginals = [], [], None, []
     for start in range(0, count, _CHUNK):
         stop = min(count, start + _CHUNK)
         factors = ranking.factor_tables(model, plane[start:stop], s[start:stop])
+        marginals.append(ranking.factor_marginals(factors, segs))
         hub_only.append(factors.hub_only)
         tables.append(factors.tables)
         yield stop, count
@@ -210,7 +217,8 @@ def choose_near(model: Model, plane: np.ndarray, s: np.ndarray, frames: np.ndarr
     group_tables += [zero] * len(factors.free)
     frame_axis = np.arange(count)
 
-    costs = (_segment_costs(model, _directions(model, plane, s), frames, CONTINUITY_WEIGHT * continuity)
+    weight = CONTINUITY_WEIGHT * continuity * learned.continuity_scale(model)
+    costs = (_segment_costs(model, _directions(model, plane, s), frames, weight)
              if continuity and count > 1 else np.zeros((max(count - 1, 0), segs, 2, 2)))
     hub_pair = _chain_pairwise(costs, hub)[:, None]
     states = max(len(r) for r in group_rows) if groups else 1
@@ -275,7 +283,7 @@ def choose_near(model: Model, plane: np.ndarray, s: np.ndarray, frames: np.ndarr
     for g, (group, rows) in enumerate(zip(groups, group_rows)):
         near[:, list(group)] = rows[limb_state[:, g]]
         scores += group_tables[g][frame_axis, hub_state, limb_state[:, g]]
-    return near, scores, sweeps
+    return near, scores, sweeps, np.concatenate(marginals)
 
 
 def _usable(model: Model, plane: np.ndarray) -> np.ndarray:
@@ -362,14 +370,15 @@ def steps(model: Model, pixels: np.ndarray, frames: np.ndarray | None = None, s:
         try:
             done, total = next(chooser)
         except StopIteration as stop:
-            near, scores, sweeps = stop.value
+            near, scores, sweeps, marginals = stop.value
             break
         yield "near ends", done, total
     joints = solver.solve(model, completed, scale, near)
-    flags = _flags(model, frames, completed, scale, near, inferred, fixed, confidence, confidence_drop)
+    sure = np.where(near, marginals, 1.0 - marginals)
+    flags = _flags(model, frames, completed, scale, near, inferred, fixed, confidence, confidence_drop, sure)
     yield "solved", len(frames), len(frames)
     return Series(model, frames, joints, pixels, scale, low, limiting, near, inferred, scores,
-                  tuple(flags), tuple(sorted(skipped, key=lambda x: x.frame)), sweeps)
+                  tuple(flags), tuple(sorted(skipped, key=lambda x: x.frame)), sweeps, sure)
 
 
 def reconstruct_series(model: Model, pixels: np.ndarray, frames: np.ndarray | None = None,
@@ -380,10 +389,14 @@ def reconstruct_series(model: Model, pixels: np.ndarray, frames: np.ndarray | No
 
 def _flags(model: Model, frames: np.ndarray, plane: np.ndarray, s: np.ndarray, near: np.ndarray,
            inferred: np.ndarray, fixed: np.ndarray, confidence: np.ndarray | None,
-           drop: float) -> list[Flag]:
+           drop: float, sure: np.ndarray) -> list[Flag]:
     out: list[Flag] = []
     ratio = solver.depth_magnitudes(model, plane, s) / model.lengths
     matters = ratio > FLIP_MATTERS
+    doubt = matters & (sure < UNCERTAIN) & ~fixed
+    for f in np.flatnonzero(doubt.any(-1)):
+        names = [f"{model.tree[k].name} ({sure[f, k]:.0%})" for k in np.flatnonzero(doubt[f])]
+        out.append(Flag(int(frames[f]), "uncertain", "near ends to check: " + ", ".join(names)))
     flipped = (near[1:] != near[:-1]) & matters[1:] & matters[:-1]
     for f, k in zip(*np.nonzero(flipped)):
         seg = model.tree[int(k)]

@@ -27,6 +27,19 @@ class Reconstruction:
     inferred: np.ndarray           # (F, J) True: joint not seen, inferred
     scores: np.ndarray | None = None  # (F,) prior penalty of the chosen near ends (auto only)
     focal: float | None = None
+    #: (F, S) probability that each chosen near end is the right one (:func:`core.rank.ranking.confidence`)
+    confidence: np.ndarray | None = None
+
+    def uncertain(self, f: int = 0, below: float = 0.0) -> list[str]:
+        """Frame ``f``'s segments to check first: chosen with confidence under ``below`` (default
+        :data:`core.rank.ranking.UNCERTAIN`) while clearly foreshortened (a flip visibly changes the pose)."""
+        if self.confidence is None:
+            return []
+        below = below or ranking.UNCERTAIN
+        m = self.model
+        dz = np.abs(self.joints[f, m.seg_b, 2] - self.joints[f, m.seg_a, 2])
+        return [seg.name for k, seg in enumerate(m.tree)
+                if self.confidence[f, k] < below and dz[k] > ranking.MATTERS * seg.length]
 
     def frame(self, f: int = 0) -> dict[str, Any]:
         """A JSON-ready summary of frame ``f`` (the command line's output)."""
@@ -42,6 +55,9 @@ class Reconstruction:
         }
         if self.scores is not None:
             out["plausibility_penalty"] = float(self.scores[f])
+        if self.confidence is not None:
+            out["confidence"] = {seg.name: round(float(c), 4) for seg, c in zip(m.tree, self.confidence[f])}
+            out["check_first"] = self.uncertain(f)
         if self.focal is not None:
             out["focal"] = self.focal
         return out
@@ -137,6 +153,7 @@ def reconstruct(model: Model, points: np.ndarray | Sequence, s: Any = "min",
     scale, low, limiting = solver.check_scale(model, plane, scale, clamp=clamp)
 
     complete = ~np.isnan(pixels).any(axis=(1, 2))
+    confidence = np.empty((frames, len(model.tree)))
     joints = np.empty((frames, len(model.joints), 3))
     inferred = np.zeros((frames, len(model.joints)), dtype=bool)
     if complete.any():
@@ -147,6 +164,7 @@ def reconstruct(model: Model, points: np.ndarray | Sequence, s: Any = "min",
             scores = np.full(frames, np.nan)
             scores[idx] = best_scores
         joints[idx] = solver.solve(model, plane[idx], scale[idx], near_b[idx])
+        confidence[idx] = ranking.confidence(model, plane[idx], scale[idx], near_b[idx])
     for f in np.flatnonzero(~complete):
         if auto:  # rank the near ends with the inferred joints fixed in the image, then infer again
             pose, near_f, inferred[f], score = occlusion.infer_ranked(model, pixels[f], scale[f], near_b[f], aspect, f)
@@ -156,7 +174,9 @@ def reconstruct(model: Model, points: np.ndarray | Sequence, s: Any = "min",
         else:
             pose, near_f, inferred[f] = occlusion.infer_frame(model, pixels[f], scale[f], near_b[f], aspect, f)
         joints[f], near_b[f] = pose, near_f
-    return Reconstruction(model, joints, scale, low, limiting, near_b, inferred, scores)
+        seen = solver.image_plane(model, solver.reproject(model, pose[None], scale[f], aspect), aspect)
+        confidence[f] = ranking.confidence(model, seen, scale[f:f + 1], near_f[None])[0]
+    return Reconstruction(model, joints, scale, low, limiting, near_b, inferred, scores, confidence=confidence)
 
 
 def _perspective(model: Model, pixels: np.ndarray, plane: np.ndarray, s: Any, scale: Any,
@@ -181,6 +201,7 @@ def _perspective(model: Model, pixels: np.ndarray, plane: np.ndarray, s: Any, sc
         scale = np.where(feasible, scale, low)
     camera, _ = perspective.solve(model, pixels, focal, centre, scale, near_b, aspect)
     joints = perspective.camera_to_model(model, camera)
+    confidence = ranking.confidence(model, plane, ortho_low, near_b)  # in the orthographic approximation
     return Reconstruction(model, joints, scale, low, limiting, near_b,
-                          np.zeros((frames, len(model.joints)), bool), scores, float(focal))
+                          np.zeros((frames, len(model.joints)), bool), scores, float(focal), confidence)
 

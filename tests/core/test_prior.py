@@ -6,13 +6,13 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from helpers import HUMAN, make_truth, segment_lengths, standing_human
+from helpers import HAND_HUMAN, HUMAN, make_truth, segment_lengths, standing_human
 from core import Model, load_model
 from core.rank import prior, ranking
 
 
 def test_knee_bent_forward_scores_worse_than_bent_backward():
-    m = HUMAN
+    m = HAND_HUMAN
     backward = standing_human()
     forward = standing_human(left_knee_forward=True)
     # same everything but the left shin

@@ -7,7 +7,7 @@ import pytest
 from hypothesis import given
 from hypothesis import strategies as st
 
-from helpers import (FEW, HUMAN, SOME, Truth, chain_model, good_pixels, make_truth, random_pose, root_to_zero,
+from helpers import (FEW, HAND_HUMAN, HUMAN, SOME, Truth, chain_model, good_pixels, make_truth, random_pose, root_to_zero,
                      standing_human, truths)
 from core.errors import InputError
 from core.rank import prior, ranking
@@ -16,7 +16,7 @@ from core.solve import family, solver
 
 # ======================================================================= 9. ranking
 @FEW
-@given(truth=truths(model=HUMAN), factor=st.floats(1.0, 2.0))
+@given(truth=truths(model=HAND_HUMAN), factor=st.floats(1.0, 2.0))
 def test_rank_returns_every_combination_sorted_by_score(truth: Truth, factor):
     m = truth.model
     s = truth.s_min * factor
@@ -46,9 +46,9 @@ def top_pose(model, truth, s):
 def test_plausible_standing_pose_is_the_top_choice(forearm, thigh, above, shin, upper_arm,
                                                    arm_side, leg_side, s):
     """Facing the camera, seen from above (the usual photo): the top-ranked near ends
-    rebuild the true pose.  (Poses are compared, not near-end rows: the girdles are
-    parallel to the image, so their near ends do not matter.)"""
-    m = HUMAN
+    of the hand-made prior rebuild the true pose.  (Poses are compared, not near-end
+    rows: the girdles are parallel to the image, so their near ends do not matter.)"""
+    m = HAND_HUMAN
     joints = standing_human(yaw=0.0, pitch=max(forearm, thigh) + above, thigh=thigh, shin=shin,
                             forearm=forearm, upper_arm=upper_arm, arm_side=arm_side,
                             leg_side=leg_side)
@@ -65,7 +65,7 @@ def test_plausible_standing_pose_is_the_top_choice(forearm, thigh, above, shin, 
 def test_turned_standing_pose_is_the_top_choice():
     # seen from above, a level segment's lower image end is its nearer end: the view term
     # must leave the girdles alone (it once reversed both here)
-    m = HUMAN
+    m = HAND_HUMAN
     joints = standing_human(yaw=25.0, pitch=30.0)
     truth = make_truth(m, joints, 5.0)
     assert (np.abs(truth.dz) > 1.0).all()                     # every near end is clear-cut

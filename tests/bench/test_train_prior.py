@@ -1,0 +1,49 @@
+"""bench.train_prior: the fit of the learned near-end prior, on a tiny synthetic corpus (no ../shared)."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from bench import train_prior
+from helpers import HUMAN, standing_human
+from core.rank import learned
+
+
+def _synthetic_corpus(count: int, rng: np.random.Generator) -> np.ndarray:
+    """Canonical bodies ``(N, 14, 3)``, metres, Y up: plausible standing figures turned at random."""
+    order = [HUMAN.joints.index(j) for j in learned.CANONICAL_JOINTS]
+    out = []
+    for _ in range(count):
+        joints = standing_human(yaw=rng.uniform(-180, 180), pitch=0.0, thigh=rng.uniform(-10, 60),
+                                shin=rng.uniform(-60, -5), upper_arm=rng.uniform(-40, 80),
+                                forearm=rng.uniform(0, 100), arm_side=rng.uniform(5, 40),
+                                leg_side=rng.uniform(0, 15))
+        out.append(joints[order] * (1.75 / 70.0))
+    return np.array(out)
+
+
+def test_training_learns_near_ends_of_unseen_poses_on_a_tiny_corpus():
+    rng = np.random.default_rng(0)
+    train, test = _synthetic_corpus(300, rng), _synthetic_corpus(100, rng)
+    net = train_prior.train(train, seed=1, epochs=80, hidden=(32, 32))
+    views = train_prior.band_views(test, np.random.default_rng(2), (-10.0, 20.0))
+    near, fore = views.labels()
+    p = learned.probabilities(net, views.plane)
+    clear = fore > 0.2
+    accuracy = ((p > 0.5) == near)[clear].mean()
+    assert accuracy > 0.8          # chance is 0.5
+    # reproducible: the same seed gives the same weights
+    again = train_prior.train(train, seed=1, epochs=80, hidden=(32, 32))
+    np.testing.assert_array_equal(again.weights[0], net.weights[0])
+
+
+def test_views_are_true_perspective_projections_with_labels_from_depth():
+    bodies = _synthetic_corpus(5, np.random.default_rng(4))
+    v = train_prior.views(bodies, np.random.default_rng(5), noise_px=0.0, mirror=0.0, jitter_m=0.0)
+    near, fore = v.labels()
+    d = v.truth[:, learned._B] - v.truth[:, learned._A]
+    np.testing.assert_array_equal(near, d[..., 2] > 0)
+    np.testing.assert_allclose(fore, np.abs(d[..., 2]) / np.linalg.norm(d, axis=-1))
+    # lengths survive the camera (a rigid motion)
+    true = np.linalg.norm(bodies[:, learned._B] - bodies[:, learned._A], axis=-1)
+    np.testing.assert_allclose(np.linalg.norm(d, axis=-1), true, rtol=1e-9)
