@@ -162,7 +162,9 @@ def batch(args: argparse.Namespace, progress: Callable[[str, int, int], None]) -
     return {"frames": len(result.frames), "keys": keys, "rig": rig.name, "model": model.name,
             "inferred_frames": int(result.inferred.any(-1).sum()),
             "inferred_joints": int(result.inferred.sum()),
-            "flagged_frames": len(result.flagged_frames()), "skipped": [str(f) for f in result.skipped],
+            "flagged_frames": len(result.flagged_frames()),
+            "uncertain_frames": len({f.frame for f in result.flags if f.kind == "uncertain"}),
+            "skipped": [str(f) for f in result.skipped],
             "warnings": list(loaded.warnings) + rig_warnings, "seconds": time.perf_counter() - start, "written": written,
             "format": loaded.format}
 
@@ -217,7 +219,8 @@ def main(argv: Sequence[str] | None = None, progress: Callable[[str, int, int], 
         print(f"photo_pose: skipped {line}", file=sys.stderr)
     print(f"photo_pose: done: {report['frames']} frames ({report['format']}, model {report['model']}) keyed on "
           f"'{report['rig']}' ({report['keys']} keys); {report['inferred_joints']} joints inferred in "
-          f"{report['inferred_frames']} frames; {report['flagged_frames']} frames flagged; "
+          f"{report['inferred_frames']} frames; {report['flagged_frames']} frames flagged "
+          f"({report['uncertain_frames']} with near ends to check); "
           f"{len(report['skipped'])} skipped; {report['seconds']:.2f} s")
     for path in report["written"]:
         print(f"photo_pose: wrote {path}")

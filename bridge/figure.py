@@ -51,6 +51,8 @@ ESTIMATED_LENGTHS = "estimated_lengths"
 SERIES_FRAMES = "series_frames"
 SERIES_PIXELS = "series_pixels"
 SERIES_CONFIDENCE = "series_confidence"
+NEAR_CONFIDENCE = "near_confidence"
+CHECK_FIRST = "near_check_first"
 SOLVED_FRAMES = "series_solved"
 SOLVED_NEAR = "series_near"
 SOLVED_S = "series_s"
@@ -103,6 +105,22 @@ def estimated_lengths(fig: Any) -> dict[str, float]:
 
 def set_estimated_lengths(fig: Any, lengths: dict[str, float]) -> None:
     fig[ESTIMATED_LENGTHS] = dict(lengths)
+
+
+def near_confidence(fig: Any) -> dict[str, float]:
+    """Segment -> probability that its near end as shown is right (from the last pose), or {}."""
+    found = fig.get(NEAR_CONFIDENCE)
+    return {str(k): float(v) for k, v in found.items()} if found else {}
+
+
+def check_first(fig: Any) -> list[str]:
+    """The segments whose near end is most worth checking (uncertain and clearly foreshortened)."""
+    return [str(name) for name in fig.get(CHECK_FIRST, [])]
+
+
+def set_near_confidence(fig: Any, confidence: dict[str, float], check: list[str]) -> None:
+    fig[NEAR_CONFIDENCE] = {name: float(value) for name, value in confidence.items()}
+    fig[CHECK_FIRST] = list(check)
 
 
 def series_length(fig: Any) -> int:

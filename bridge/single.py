@@ -151,6 +151,9 @@ def repose(fig: Any) -> Reconstruction:
     model = result.model
     s = float(result.s[0])
     figure.set_bounds(fig, low, limiting)
+    if result.confidence is not None:
+        figure.set_near_confidence(fig, {seg.name: float(c) for seg, c in zip(model.tree, result.confidence[0])},
+                                   result.uncertain(0))
     apply_scale(fig, model, s)
     rig = fig.rig
     if rig is not None and rig.name in fig.id_data.objects:

@@ -16,9 +16,13 @@ class PHOTOPOSE_UL_segments(bpy.types.UIList):
 
     def draw_item(self, context, layout, data, item, icon, active_data, active_property, index=0, flt_flag=0):
         row = layout.row(align=True)
-        row.label(text=item.name.replace("_", " "))
+        check = item.name in figure.check_first(data)
+        row.label(text=item.name.replace("_", " "), icon="ERROR" if check else "NONE")
         row.prop(item, "length", text="")
         row.label(text=(item.b if item.near_b else item.a).replace("_", " "), icon="HIDE_OFF")
+        sure = figure.near_confidence(data).get(item.name)
+        if sure is not None:
+            row.label(text=f"{sure:.0%}")
         flip = row.operator("photo_pose.flip_near_end", text="", icon="ARROW_LEFTRIGHT")
         flip.segment = item.name
 
@@ -53,7 +57,7 @@ class PHOTOPOSE_UL_flags(bpy.types.UIList):
 
     bl_idname = "PHOTOPOSE_UL_flags"
     _ICONS = {"flip": "ARROW_LEFTRIGHT", "inferred": "GHOST_ENABLED", "confidence": "ERROR",
-              "override": "HAND", "skipped": "CANCEL"}
+              "uncertain": "QUESTION", "swap": "MOD_MIRROR", "override": "HAND", "skipped": "CANCEL"}
 
     def draw_item(self, context, layout, data, item, icon, active_data, active_property, index=0, flt_flag=0):
         row = layout.row(align=True)
@@ -136,6 +140,11 @@ class PHOTOPOSE_PT_near_ends(_Step, bpy.types.Panel):
 
     def draw_step(self, layout, settings, fig):
         layout.template_list("PHOTOPOSE_UL_segments", "", fig, "segments", fig, "segment_index", rows=4)
+        check = figure.check_first(fig)
+        if check:
+            layout.label(text="Check first: " + ", ".join(n.replace("_", " ") for n in check), icon="ERROR")
+        elif figure.near_confidence(fig):
+            layout.label(text="Every clearly foreshortened near end is likely right", icon="CHECKMARK")
         row = layout.row(align=True)
         row.operator("photo_pose.auto_near_ends", icon="AUTO")
         row.operator("photo_pose.ranked_near_ends", text="", icon="TRIA_LEFT").step = -1

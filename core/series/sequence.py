@@ -27,12 +27,15 @@ import numpy as np
 
 from .dynprog import viterbi
 from .progress import run
+from .swaps import fix_swaps
 from ..errors import InferenceError, InputError, ScaleError
 from ..model import Model
 from ..rank.prior import CONTINUITY_WEIGHT
 from ..solve import occlusion, solver
 from ..rank import learned, ranking
 
+#: What a series does with left/right labels a detector swapped (:mod:`.swaps`).
+SWAP_POLICIES = ("fix", "flag", "off")
 #: Named policies for the per-frame scale ``s``.
 SCALE_POLICIES = ("min", "constant", "smoothed")
 #: A segment whose ``|dz|`` is below this fraction of its length barely changes when flipped.
@@ -49,7 +52,7 @@ class Flag:
     """Something the user should look at on ``frame`` (a frame number)."""
 
     frame: int
-    kind: str      # "flip", "inferred", "confidence", "uncertain", "override", "skipped"
+    kind: str      # "flip", "inferred", "confidence", "uncertain", "swap", "override", "skipped"
     detail: str
 
     def __str__(self) -> str:
@@ -296,7 +299,7 @@ def steps(model: Model, pixels: np.ndarray, frames: np.ndarray | None = None, s:
           aspect: float = 1.0, continuity: float = 1.0, window: int = 9,
           near_overrides: Mapping[int, Mapping[str, str]] | None = None,
           s_overrides: Mapping[int, float] | None = None,
-          confidence: np.ndarray | None = None, confidence_drop: float = 0.25,
+          confidence: np.ndarray | None = None, confidence_drop: float = 0.25, swaps: str = "fix",
           ) -> Iterator[tuple[str, int, int]]:
     """Generator reconstructing a series; yields ``(stage, done, total)``, returns a :class:`Series`.
 
@@ -304,7 +307,9 @@ def steps(model: Model, pixels: np.ndarray, frames: np.ndarray | None = None, s:
     (default ``0..F-1``, strictly increasing).  ``near_overrides`` maps a frame
     number to ``{segment: nearer joint}`` kept as given.  ``confidence``
     ``(F, n)`` flags frames whose mean confidence falls ``confidence_drop``
-    below the series' median.  Dropping the generator early changes nothing.
+    below the series' median.  ``swaps`` (:data:`SWAP_POLICIES`): left/right labels a detector
+    exchanged are put back (``"fix"``, flagged), only flagged, or left alone.  Dropping the
+    generator early changes nothing.
     """
     pixels = solver.as_points(model, pixels, allow_missing=True)
     count = len(pixels)
@@ -316,6 +321,19 @@ def steps(model: Model, pixels: np.ndarray, frames: np.ndarray | None = None, s:
         raise InputError(f"frame numbers must increase: frame {frames[f + 1]} follows frame {frames[f]}")
     if not (isinstance(continuity, (int, float)) and np.isfinite(continuity) and continuity >= 0):
         raise InputError(f"continuity weight must be a finite number >= 0, got {continuity!r}")
+    if swaps not in SWAP_POLICIES:
+        raise InputError(f"swaps must be one of {', '.join(SWAP_POLICIES)}, got {swaps!r}"[:200])
+    swap_flags: list[Flag] = []
+    if swaps != "off":
+        order, found = fix_swaps(model, pixels)
+        for swap in found:
+            what = "put back" if swaps == "fix" else "not changed"
+            swap_flags.append(Flag(int(frames[swap.f]), "swap", f"left/right labels of {', '.join(swap.pairs)} "
+                                   f"exchanged by the detector ({what})"))
+        if swaps == "fix" and found:
+            pixels = np.take_along_axis(pixels, order[..., None], 1)
+            if confidence is not None:
+                confidence = np.take_along_axis(np.asarray(confidence, float), order, 1)
     plane = solver.image_plane(model, pixels, aspect)
     skipped: list[Flag] = []
     keep = _usable(model, plane)
@@ -376,6 +394,8 @@ def steps(model: Model, pixels: np.ndarray, frames: np.ndarray | None = None, s:
     joints = solver.solve(model, completed, scale, near)
     sure = np.where(near, marginals, 1.0 - marginals)
     flags = _flags(model, frames, completed, scale, near, inferred, fixed, confidence, confidence_drop, sure)
+    kept = set(frames.tolist())
+    flags = sorted(flags + [f for f in swap_flags if f.frame in kept], key=lambda x: (x.frame, x.kind))
     yield "solved", len(frames), len(frames)
     return Series(model, frames, joints, pixels, scale, low, limiting, near, inferred, scores,
                   tuple(flags), tuple(sorted(skipped, key=lambda x: x.frame)), sweeps, sure)

@@ -158,3 +158,22 @@ def test_demo_script_prints_the_table_and_writes_the_plot(tmp_path):
     assert png.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
 
 
+
+
+def test_reconstruct_lists_ranked_alternatives_with_probabilities(tmp_path):
+    model, truth, s, path = _exact_case(tmp_path)
+    doc = json.loads(run("reconstruct", str(path), "--near", "auto", "--alternatives", "5").stdout)
+    alternatives = doc["alternatives"]
+    assert len(alternatives) == 5
+    assert alternatives[0]["near"] == doc["near"]
+    penalties = [a["penalty"] for a in alternatives]
+    assert penalties == sorted(penalties)
+    probabilities = [a["probability"] for a in alternatives]
+    assert probabilities == sorted(probabilities, reverse=True) and 0 < sum(probabilities) <= 1 + 1e-6
+    # the probabilities are exp(-penalty) normalized over every combination: ratios follow the penalties
+    assert probabilities[1] / probabilities[0] == pytest.approx(np.exp(penalties[0] - penalties[1]), rel=1e-3)
+    assert set(doc["confidence"]) == {seg.name for seg in model.tree}
+    bad = run("reconstruct", str(path), "--alternatives", "0")
+    assert bad.returncode == 0 and "alternatives" not in json.loads(bad.stdout)
+    worse = run("reconstruct", str(path), "--alternatives", "-2")
+    assert worse.returncode == 2 and "--alternatives" in worse.stderr and not worse.stdout

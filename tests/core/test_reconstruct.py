@@ -363,3 +363,26 @@ def test_fuzz_reconstruct_with_missing_joints(pixels, s, auto):
         assert np.isfinite(out.joints).all()
         assert np.allclose(np.linalg.norm(out.joints[0, HUMAN.seg_b] - out.joints[0, HUMAN.seg_a],
                                           axis=-1), HUMAN.lengths, rtol=1e-9)
+
+
+def test_auto_near_ends_come_with_a_confidence_per_segment_and_what_to_check_first():
+    from helpers import standing_human
+    joints = standing_human(yaw=30.0, pitch=15.0)
+    truth = make_truth(HUMAN, joints, 5.0)
+    result = reconstruct(HUMAN, truth.pixels)
+    out = result.frame(0)
+    assert set(out["confidence"]) == {seg.name for seg in HUMAN.tree}
+    assert all(0.0 <= p <= 1.0 for p in out["confidence"].values())
+    assert set(out["check_first"]) <= set(out["confidence"])
+    # every clearly foreshortened segment chosen with less than 0.8 is listed, nothing else
+    dz = np.abs(result.joints[0, HUMAN.seg_b, 2] - result.joints[0, HUMAN.seg_a, 2])
+    expect = [seg.name for k, seg in enumerate(HUMAN.tree)
+              if result.confidence[0, k] < 0.8 and dz[k] > 0.2 * seg.length]
+    assert out["check_first"] == expect
+    # flipping a confident, clearly foreshortened segment by hand makes it unlikely
+    k = int(np.argmax(np.where(dz > 0.2 * HUMAN.lengths, result.confidence[0], -1)))
+    near = result.near[0].copy()
+    near[k] = ~near[k]
+    flipped = reconstruct(HUMAN, truth.pixels, near=near)
+    assert flipped.confidence[0, k] == pytest.approx(1 - result.confidence[0, k], abs=0.2)
+    assert HUMAN.tree[k].name in flipped.frame(0)["check_first"]

@@ -9,7 +9,7 @@ from hypothesis import given
 from hypothesis import strategies as st
 
 from helpers import FEW, HUMAN, SOME, project, standing_human, true_near
-from core.rank import prior, ranking
+from core.rank import learned, prior, ranking
 from core.series import sequence as series
 from core.solve import solver
 from core.series.dynprog import viterbi
@@ -29,7 +29,9 @@ def walking(frames=24, s=3.0, noise=0.0, seed=0, turn=(10.0, 70.0)):
     return np.array(joints), np.array(pixels)
 
 
-def objective(model, plane, s, frames, near, weight=prior.CONTINUITY_WEIGHT):
+def objective(model, plane, s, frames, near, weight=None):
+    if weight is None:   # the series' own weight (a learned prior scales it)
+        weight = prior.CONTINUITY_WEIGHT * learned.continuity_scale(model)
     rows = ranking.combinations(len(model.tree))
     unary = ranking.scores(model, plane, s, rows)
     code = near.astype(int) @ (1 << np.arange(len(model.tree)))
