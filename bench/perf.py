@@ -6,11 +6,11 @@ import time
 
 import numpy as np
 
-from core.solve.constraints import Constraint, search
-from core.model import load_model
+from core.model import Model, load_model
 from core.rank.ranking import best_per_frame, rank
-from core.model import Model
+from core.series import sequence
 from core.solve import solver
+from core.solve.constraints import Constraint, search
 
 
 def loop_solve(model: Model, pixels: np.ndarray, s: np.ndarray, near: np.ndarray,
@@ -31,6 +31,23 @@ def loop_solve(model: Model, pixels: np.ndarray, s: np.ndarray, near: np.ndarray
         for j in range(len(model.joints)):
             out[f, j] = (plane[j, 0] / s[f], plane[j, 1] / s[f], z[j])
     return out
+
+
+def _drain(steps):
+    """Run a generator to its end; its return value."""
+    while True:
+        try:
+            next(steps)
+        except StopIteration as stop:
+            return stop.value
+
+
+def _hand_made(model: Model) -> Model:
+    """``model`` ranked as the presets were before the learned prior: hand-made terms and the view term."""
+    data = model.to_dict()
+    data["prior"].pop("learned", None)
+    data["prior"]["view"] = {"lower_end_farther": 0.02}
+    return Model.from_dict(dict(data, name=f"{model.name}_hand_made"), source="bench")
 
 
 def _random_frames(model, frames: int, rng: np.random.Generator) -> np.ndarray:
@@ -83,6 +100,23 @@ def run(frames: int = 10_000, seed: int = 0) -> str:
               f"median {np.median(times) * 1e3:.3f} ms (min {min(times) * 1e3:.3f} ms, 200 runs)",
               f"best near ends of a {series}-frame series: {t_series:.3f} s independent, "
               f"{t_cont:.3f} s with the continuity term"]
+
+    # a 10,000-frame series' near ends (prior and continuity), the learned prior beside the hand-made one
+    hand_made = _hand_made(model)
+    numbers = np.arange(frames)
+    plane_all = solver.image_plane(model, pixels)
+    s_all = solver.s_min(model, plane_all)[0]
+    rows = []
+    for label, m in (("hand-made prior (before human12)", hand_made), ("learned prior human12", model)):
+        t_near, _ = _timed(lambda: _drain(sequence.choose_near(m, plane_all, s_all, numbers)))
+        t_rank = []
+        for _ in range(200):
+            start = time.perf_counter()
+            rank(m, plane[0], float(low[0]))
+            t_rank.append(time.perf_counter() - start)
+        rows.append(f"  {label:<34} series {t_near:6.3f} s   one photo's ranking median "
+                    f"{np.median(t_rank) * 1e3:.3f} ms")
+    lines += [f"near ends of a {frames}-frame series (prior and continuity) and one photo's ranking:"] + rows
 
     constraint = [Constraint("coplanar", ("left_shoulder", "right_shoulder", "left_hip", "right_hip"))]
     times = []

@@ -60,6 +60,16 @@ def check_single_photo(r: dict) -> None:
     assert r["import_custom"][0] == ["FINISHED"]
     assert "long_arms" in r["custom_rig_mismatch_status"] and "create a new rig" in r["custom_rig_mismatch_status"]
     assert r["panel"]["ok"], r["panel"]
+    # the near-end list shows each segment's confidence (as the core computes it) and what to check first
+    conf = r["confidence"]
+    assert set(conf["shown"]) == {seg.name for seg in model.tree}
+    for name, value in conf["core"].items():
+        assert abs(conf["shown"][name] - value) < 1e-6, name
+    assert conf["check_first"] == conf["core_check_first"]
+    percents = [label for label in r["panel"]["labels"] if label.endswith("%")]
+    assert len(percents) == len(model.tree)
+    assert any(label.startswith("Check first: ") or label.startswith("Every clearly foreshortened")
+               for label in r["panel"]["labels"])
     assert set(r["panel"]["operators"]) >= {
         "photo_pose.add_photo", "photo_pose.place_joints", "photo_pose.import_keypoints",
         "photo_pose.auto_near_ends", "photo_pose.ranked_near_ends", "photo_pose.flip_near_end",

@@ -116,6 +116,12 @@ out["off_photo_marker"] = call(bpy.ops.photo_pose.auto_near_ends)
 hand.location.x -= 2.0
 
 out["auto_near"] = call(bpy.ops.photo_pose.auto_near_ends)
+figure_io = harness.submodule("bridge.figure")
+shown_near = np.array([item.near_b for item in fig.segments])
+from_core = core_rec.reconstruct(model, pixels, s=fig.s, near=shown_near)
+out["confidence"] = {"shown": figure_io.near_confidence(fig), "check_first": figure_io.check_first(fig),
+                     "core": dict(zip([seg.name for seg in model.tree], from_core.confidence[0].tolist())),
+                     "core_check_first": from_core.uncertain(0)}
 out["create_rig"] = call(bpy.ops.photo_pose.create_rig)
 rig = fig.rig
 
@@ -191,7 +197,8 @@ panel = getattr(bpy.types, "PHOTOPOSE_PT_main")
 try:
     drawn = fake_layout.draw_panel(panel)
     out["panel"] = {"ok": True, "operators": sorted({c[1] for c in drawn if c[0] == "operator"}),
-                    "lists": sorted({c[1] for c in drawn if c[0] == "list"})}
+                    "lists": sorted({c[1] for c in drawn if c[0] == "list"}),
+                    "labels": [c[1] for c in drawn if c[0] == "label"]}
 except Exception as exc:  # noqa: BLE001 - reported to the test
     out["panel"] = {"ok": False, "error": f"{type(exc).__name__}: {exc}"}
 fig.minima.clear()
