@@ -105,7 +105,7 @@ def measure(model: Model, network: learned.Network, bodies: np.ndarray, clips: l
     with learned.substitute(network):
         for name, band in BANDS.items():
             result = single_photo(model, lengths, band_views(bodies[::STEP], rng, band))
-            result["series"] = series_accuracy(model, clips, rng, band, 1.0)
+            result["series"] = series_accuracy(model, clips, rng, band, 1.0, alone=True)
             out["bands"][name] = result
     return out
 
@@ -117,7 +117,8 @@ def pooled(results: list[dict[str, Any]]) -> dict[str, Any]:
         parts = [r["bands"][b] for r in results for b in (BANDS if band == "all" else [band])]
         right, total = sum(p["correct"] for p in parts), sum(p["clear_segments"] for p in parts)
         sr, st = sum(p["series"][0] for p in parts), sum(p["series"][1] for p in parts)
-        out[band] = {"accuracy": right / total, "series": sr / st,
+        sa = sum(p["series"][2] for p in parts)
+        out[band] = {"accuracy": right / total, "series": sr / st, "series_frames_alone": sa / st,
                      "every_clear_right": float(np.mean([p["every_clear_right"] for p in parts])),
                      "top5_every_clear_right": float(np.mean([p["top5_every_clear_right"] for p in parts])),
                      "rms_cm_preset": float(np.mean([p["rms_cm_preset"] for p in parts])),
@@ -183,6 +184,7 @@ def format_report(title: str, result: dict[str, Any]) -> str:
                             ("every_clear_right", "photos with every clear one right", "{:.1%}"),
                             ("top5_every_clear_right", "  ... such a choice in the top 5", "{:.1%}"),
                             ("series", "series (continuity), clear segments", "{:.1%}"),
+                            ("series_frames_alone", "  same views, frame by frame", "{:.1%}"),
                             ("rms_cm_preset", "RMS cm, preset lengths", "{:.2f}"),
                             ("rms_cm_true", "RMS cm, true lengths", "{:.2f}"),
                             ("rank_ms_median", "ranking ms per photo (median)", "{:.2f}")):

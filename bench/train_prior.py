@@ -13,7 +13,8 @@ random cameras: yaw all round, elevation uniform in ``ELEVATION_DEG``, distance
 uniform in ``DISTANCE_M``, aimed at the pelvis with a little jitter, a true
 *perspective* projection with the figure ``FIGURE_PX`` tall, uniform pixel
 noise ``+-NOISE_PX``; half of the views are mirror images (x negated, left
-and right exchanged).  The label of a segment is the sign of its true depth
+and right exchanged), and each epoch the bodies get other proportions
+(:func:`reproportion`).  The label of a segment is the sign of its true depth
 step in that camera; its weight grows with how foreshortened it is (a segment
 parallel to the image has no near end worth getting right).
 
@@ -57,6 +58,10 @@ EPOCHS = 200
 BATCH = 256
 LEARNING_RATE = 1e-3
 CLEAR = 0.2
+#: Bone proportions vary by this (log-normal sigma per bone kind) from epoch to epoch: the corpus is one
+#: skeleton.  0.06 did best of 0, 0.06 and 0.12 on held-out subjects 1 and 5 judged both as captured
+#: and with their proportions changed by 0.12 (the mean of the two).
+PROPORTION_SPREAD = 0.06
 HAND_WEIGHTS = (0.0, 1.0, 2.0, 4.0, 8.0, 16.0, 32.0, 64.0)
 CONTINUITY_CHOICES = (2.0, 4.0, 8.0, 16.0, 32.0, 64.0, 128.0, 256.0)
 #: How the weights are judged: views 5 m away in three elevation bands, every STEP-th pose.
@@ -112,6 +117,33 @@ class Views:
         d = self.truth[:, learned._B] - self.truth[:, learned._A]
         length = np.maximum(np.linalg.norm(d, axis=-1), 1e-9)
         return d[..., 2] > 0, np.abs(d[..., 2]) / length
+
+
+#: Bones of the canonical body from the hip centre outwards: (parent joint, child joint, kind);
+#: left and right bones of one kind share their proportion change.
+_BONES = (("hip_center", "left_hip", "pelvis"), ("hip_center", "right_hip", "pelvis"),
+          ("left_hip", "left_knee", "thigh"), ("right_hip", "right_knee", "thigh"),
+          ("left_knee", "left_foot", "shin"), ("right_knee", "right_foot", "shin"),
+          ("hip_center", "shoulder_center", "spine"),
+          ("shoulder_center", "left_shoulder", "shoulders"), ("shoulder_center", "right_shoulder", "shoulders"),
+          ("left_shoulder", "left_elbow", "upper_arm"), ("right_shoulder", "right_elbow", "upper_arm"),
+          ("left_elbow", "left_hand", "forearm"), ("right_elbow", "right_hand", "forearm"))
+_KINDS = sorted({kind for *_, kind in _BONES})
+
+
+def reproportion(bodies: np.ndarray, rng: np.random.Generator, spread: float) -> np.ndarray:
+    """``bodies`` ``(N, 14, 3)`` with every bone kind rescaled by ``exp(normal(0, spread))`` (one draw
+    per body and kind; left and right alike, so the girdle midpoints stay midpoints), directions
+    kept: the same motion by people of other proportions."""
+    if spread <= 0:
+        return bodies
+    j = learned.CANONICAL_JOINTS.index
+    factor = np.exp(rng.normal(0, spread, (len(bodies), len(_KINDS))))
+    out = bodies.copy()
+    for parent, child, kind in _BONES:   # parents come first, so out[parent] has already moved
+        scale = factor[:, _KINDS.index(kind)][:, None]
+        out[:, j(child)] = out[:, j(parent)] + scale * (bodies[:, j(child)] - bodies[:, j(parent)])
+    return out
 
 
 def look_at(eye: np.ndarray, target: np.ndarray) -> np.ndarray:
@@ -190,15 +222,16 @@ class MLP:
 
 
 def train(bodies: np.ndarray, seed: int, epochs: int = EPOCHS, hidden: Sequence[int] = HIDDEN,
-          log: bool = False) -> learned.Network:
-    """Fit the network to ``bodies`` ``(N, 14, 3)``; ``hand_weight`` is left at 0."""
+          log: bool = False, spread: float = PROPORTION_SPREAD) -> learned.Network:
+    """Fit the network to ``bodies`` ``(N, 14, 3)``, seen with other proportions (``spread``, see
+    :func:`reproportion`) each epoch; ``hand_weight`` is left at 0."""
     rng = np.random.default_rng(seed)
     probe = views(bodies, rng)
     x0 = learned.features(probe.plane)
     mean, scale = x0.mean(0).astype(np.float32), (x0.std(0) + 1e-3).astype(np.float32)
     net = MLP([learned.FEATURES, *hidden, len(learned.CANONICAL_SEGMENTS)], rng)
     for epoch in range(epochs):
-        v = views(bodies, rng)
+        v = views(reproportion(bodies, rng, spread), rng)
         x = ((learned.features(v.plane) - mean) / scale).astype(np.float32)
         near, fore = v.labels()
         y = near.astype(np.float32)
@@ -251,16 +284,22 @@ def accuracy(near: np.ndarray, truth: Truth) -> float:
 
 
 def series_accuracy(model: Model, clips: list[np.ndarray], rng: np.random.Generator,
-                    band: tuple[float, float], continuity: float = 1.0) -> tuple[int, int]:
-    """``(right, counted)`` clearly foreshortened segments over clips, each filmed by one fixed camera."""
-    right = counted = 0
+                    band: tuple[float, float], continuity: float = 1.0,
+                    alone: bool = False) -> tuple[int, ...]:
+    """``(right, counted)`` clearly foreshortened segments over clips, each filmed by one fixed camera;
+    with ``alone``, ``(right, counted, right frame by frame)``: the same views without continuity."""
+    right = counted = by_frame = 0
     for bodies in clips:
         v = fixed_camera_views(bodies, rng, band)
         truth = truth_of(model, v)
-        result = sequence.reconstruct_series(model, pixels_of(model, v.plane), continuity=continuity)
+        pixels = pixels_of(model, v.plane)
+        result = sequence.reconstruct_series(model, pixels, continuity=continuity)   # swaps fixed, as by default
         right += int((result.near == truth.near)[truth.clear].sum())
         counted += int(truth.clear.sum())
-    return right, counted
+        if alone:
+            single = sequence.reconstruct_series(model, pixels, continuity=0.0, swaps="off")
+            by_frame += int((single.near == truth.near)[truth.clear].sum())
+    return (right, counted, by_frame) if alone else (right, counted)
 
 
 def fixed_camera_views(bodies: np.ndarray, rng: np.random.Generator, band: tuple[float, float]) -> Views:

@@ -5,8 +5,10 @@ the ankles, a whole side), typically when the person turns away or the legs
 cross.  The learned near-end prior reads labelled left and right, so a swap
 mirrors the body it sees.  Here every pair of joints named ``left_X`` /
 ``right_X`` is followed through the series: at each frame the pair keeps its
-labels or exchanges them, whichever lands nearer the pair's positions in the
-previous (already corrected) frame; an exchange is taken only when it is
+labels or exchanges them, whichever lands nearer where the pair should be:
+its positions in the previous (already corrected) frame moved on at their last
+velocity, so limbs crossing in the image are not taken for a swap.  An
+exchange is taken only when it is
 clearly better (its distance under :data:`MARGIN` of the kept labels') and the
 two points are not on top of each other.  A swap present from the very first
 frame cannot be seen this way and stays.
@@ -20,7 +22,7 @@ import numpy as np
 
 from ..model import Model
 
-#: An exchange must bring the pair this much nearer its previous positions (a ratio of distances).
+#: An exchange must bring the pair this much nearer where it should be (a ratio of distances).
 MARGIN = 0.5
 #: ... and the two points must be at least this far apart, as a fraction of the figure's image size.
 MIN_APART = 0.03
@@ -61,11 +63,13 @@ def fix_swaps(model: Model, pixels: np.ndarray) -> tuple[np.ndarray, list[Swap]]
     span = np.where(np.isfinite(span) & (span > 0), span, 1.0)
     left = np.array([p[0] for p in pairs])
     right = np.array([p[1] for p in pairs])
-    last = out[0].copy()                      # each joint's last seen (corrected) position
+    last = out[0].copy()                      # each joint's last seen (corrected) position ...
+    velocity = np.zeros_like(last)            # ... and its motion per frame since the one before
     swaps: list[Swap] = []
     for f in range(1, len(out)):
         a, b = out[f, left], out[f, right]                       # (P, 2) each
-        pa, pb = last[left], last[right]
+        guess = last + velocity                                  # where each joint should be now
+        pa, pb = guess[left], guess[right]
         keep = _dist(a, pa) + _dist(b, pb)
         cross = _dist(a, pb) + _dist(b, pa)
         usable = np.isfinite(keep) & np.isfinite(cross)
@@ -76,6 +80,9 @@ def fix_swaps(model: Model, pixels: np.ndarray) -> tuple[np.ndarray, list[Swap]]
             order[f, left[flip]], order[f, right[flip]] = right[flip], left[flip]
             swaps.append(Swap(f, tuple(pairs[k][2] for k in np.flatnonzero(flip))))
         seen = ~np.isnan(out[f, :, 0])
+        moved = out[f, seen] - last[seen]
+        velocity[seen] = np.where(np.isfinite(moved), moved, 0.0)
+        velocity[~seen] = 0.0
         last[seen] = out[f, seen]
     return order, swaps
 

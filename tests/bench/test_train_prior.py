@@ -47,3 +47,23 @@ def test_views_are_true_perspective_projections_with_labels_from_depth():
     # lengths survive the camera (a rigid motion)
     true = np.linalg.norm(bodies[:, learned._B] - bodies[:, learned._A], axis=-1)
     np.testing.assert_allclose(np.linalg.norm(d, axis=-1), true, rtol=1e-9)
+
+
+def test_reproportioned_bodies_keep_directions_and_midpoints_and_scale_bones_alike_on_both_sides():
+    bodies = _synthetic_corpus(20, np.random.default_rng(6))
+    out = train_prior.reproportion(bodies, np.random.default_rng(7), 0.1)
+    j = learned.CANONICAL_JOINTS.index
+    ratios = {}
+    for parent, child, kind in train_prior._BONES:
+        before = bodies[:, j(child)] - bodies[:, j(parent)]
+        after = out[:, j(child)] - out[:, j(parent)]
+        unit = lambda v: v / np.linalg.norm(v, axis=-1, keepdims=True)  # noqa: E731
+        np.testing.assert_allclose(unit(after), unit(before), atol=1e-9)
+        ratio = np.linalg.norm(after, axis=-1) / np.linalg.norm(before, axis=-1)
+        if kind in ratios:
+            np.testing.assert_allclose(ratio, ratios[kind])       # left and right alike
+        ratios[kind] = ratio
+    assert np.std(np.log(np.concatenate(list(ratios.values())))) > 0.03   # proportions did change
+    for mid, (a, b) in learned.MIDPOINTS.items():
+        np.testing.assert_allclose(out[:, j(mid)], 0.5 * (out[:, j(a)] + out[:, j(b)]), atol=1e-12)
+    np.testing.assert_array_equal(train_prior.reproportion(bodies, np.random.default_rng(7), 0.0), bodies)

@@ -137,3 +137,44 @@ def test_confident_on_a_plain_standing_pose_and_right():
     clear = np.abs(truth.dz) > 0.2 * HUMAN.lengths
     assert (ranked.near[0] == truth.near)[clear].all()
     assert (sure[clear] > 0.6).all()
+
+
+def _with_learned(block) -> dict:
+    data = load_model("taylor_human").to_dict()
+    data["prior"]["learned"] = block
+    return data
+
+
+@pytest.mark.parametrize("block, message", [
+    ("human12", "must be"),
+    ({"network": "human12", "extra": 1}, "must be"),
+    ({"network": "../etc/passwd"}, "plain name"),
+    ({"network": "human12", "joints": {"left_wrist": "left_hand"}}, "'left_wrist' is not a canonical joint"),
+    ({"network": "human12", "joints": {"left_hand": "left_thumb"}}, "names unknown joint 'left_thumb'"),
+    ({"network": "human12", "joints": {"left_hand": "left_elbow"}}, "stands for two canonical joints"),
+])
+def test_a_bad_learned_block_is_a_model_error_naming_what_is_wrong(block, message):
+    with pytest.raises(ModelError, match=message):
+        Model.from_dict(_with_learned(block), source="m.json")
+
+
+def test_a_model_lacking_a_canonical_joint_cannot_bind_a_learned_prior():
+    data = load_model("chain").to_dict()
+    data["prior"] = {"torso": {"up": [data["joints"][0], data["joints"][1]],
+                               "left": [[data["joints"][0], data["joints"][2]]]},
+                     "learned": {"network": "human12"}}
+    with pytest.raises(ModelError, match="canonical joint 'left_shoulder' has no joint of the model"):
+        Model.from_dict(data, source="m.json")
+
+
+def test_an_unknown_network_is_reported_when_the_model_is_used():
+    model = Model.from_dict(_with_learned({"network": "human99"}), source="m.json")
+    with pytest.raises(ModelError, match="model 'taylor_human'.*human99"):
+        learned.binding(model)
+
+
+def test_the_learned_block_round_trips_through_json():
+    for name in HUMAN_PRESETS:
+        model = load_model(name)
+        again = Model.from_dict(model.to_dict(), source="again")
+        assert again.prior.learned == model.prior.learned
