@@ -86,3 +86,18 @@ def test_the_series_puts_swaps_back_flags_them_and_can_leave_them():
     assert not [f for f in off.flags if f.kind == "swap"]
     with pytest.raises(InputError, match="swaps must be one of"):
         sequence.reconstruct_series(HUMAN, bad, swaps="maybe")
+
+
+def test_legs_crossing_fast_in_a_side_view_are_not_a_swap():
+    # the walk sample: side-on, the legs pass each other within a few frames (a nearest-position
+    # rule took those crossings for swaps)
+    from helpers import ROOT
+    from core import keypoints
+
+    series = keypoints.load(str(ROOT / "samples" / "walk"), model="taylor_human")
+    order, found = swaps.fix_swaps(series.model, series.points)
+    assert found == []
+    fast = walk(frames=40, yaw=90.0)[::3]     # every third frame: big steps between frames
+    assert swaps.fix_swaps(HUMAN, fast)[1] == []
+    bad = exchange(fast, slice(5, 8), ("knee", "foot"))
+    assert [s.f for s in swaps.fix_swaps(HUMAN, bad)[1]] == [5, 6, 7]
