@@ -90,6 +90,10 @@ def check_single_photo(r: dict) -> None:
 def check_series(r: dict) -> None:
     """The assertions on ``tests/blender/e2e_series.py``'s report (any Blender build)."""
     assert r["batch_code"] == 0 and r["batch_files"] == [True, True, True]
+    # the summary counts the flagged frames and those with near ends to check, as the core flags them
+    assert f"{r['flagged_frames']} frames flagged ({r['uncertain_frames']} with near ends to check)" \
+        in r["batch_summary"], r["batch_summary"]
+    assert 0 < r["uncertain_frames"] <= r["flagged_frames"]
     assert r["curves"] == 11 * 4 + 15   # a quaternion per bone; location for the 5 unconnected bones
     assert r["keys_per_curve"] == [48] and r["key_frames"] == [1.0, 48.0] and r["fps"] == 24
     assert r["direction_error_deg"] < 0.05          # float32 keys; the solve itself is exact

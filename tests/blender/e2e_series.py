@@ -15,7 +15,9 @@
 
 from __future__ import annotations
 
+import contextlib
 import glob
+import io
 import json
 import os
 import sys
@@ -75,9 +77,13 @@ def bone_direction_error(rig, frames, result, every=6) -> float:
 before = scene_state()
 blend, bvh, fbx = (os.path.join(out_dir, n) for n in ("walk.blend", "walk.bvh", "walk.fbx"))
 lines: list = []
-code = cli.main(["batch", "--keypoints", sample_dir, "--model", "taylor_human", "--fps", "24",
-                 "--out", blend, "--bvh", bvh, "--fbx", fbx, "--quiet"])
+summary = io.StringIO()
+with contextlib.redirect_stdout(summary):
+    code = cli.main(["batch", "--keypoints", sample_dir, "--model", "taylor_human", "--fps", "24",
+                     "--out", blend, "--bvh", bvh, "--fbx", fbx, "--quiet"])
+sys.stdout.write(summary.getvalue())
 report["batch_code"] = code
+report["batch_summary"] = next((line for line in summary.getvalue().splitlines() if "photo_pose: done:" in line), "")
 report["batch_files"] = [os.path.isfile(p) and os.path.getsize(p) > 0 for p in (blend, bvh, fbx)]
 rig = bpy.data.objects["PhotoPoseRig"]
 keys = keys_of(rig)
@@ -119,6 +125,8 @@ for seg in model.tree:
     worst_dot = min(worst_dot, float((q[1:] * q[:-1]).sum(-1).min()))
 report["worst_quaternion_dot"] = worst_dot
 report["inferred"] = [model.joints[j] for j in np.flatnonzero(result.inferred.any(0))]
+report["uncertain_frames"] = len({f.frame for f in result.flags if f.kind == "uncertain"})
+report["flagged_frames"] = len(result.flagged_frames())
 
 # accuracy against the truth: per frame, similarity-aligned RMS over the observed joints
 per_frame = {int(entry["frame"]): entry for entry in truth["per_frame"]}
