@@ -36,6 +36,7 @@ measured the same way on a seventh subject it never saw (a BVH clip).
 from __future__ import annotations
 
 import argparse
+import contextlib
 import shlex
 import time
 from dataclasses import dataclass, replace
@@ -72,11 +73,18 @@ def single_photo(model: Model, lengths: dict[str, float], views: tp.Views) -> di
         top[i] = ranked.near
     right = top[:, 0] == truth.near
     matters = ((top == truth.near[:, None]) | ~truth.clear[:, None]).all(-1)
+    exact = (top == truth.near[:, None]).all(-1)
+    sure = ranking.confidence(model, plane, s, top[:, 0])
+    doubt = truth.clear & (sure < ranking.UNCERTAIN)      # what the sidebar lists under "check first"
+    trusted = truth.clear & ~doubt
     out: dict[str, Any] = {
         "accuracy": float(right[truth.clear].mean()), "clear_segments": int(truth.clear.sum()),
         "correct": int(right[truth.clear].sum()),
         "every_clear_right": float(matters[:, 0].mean()), "top5_every_clear_right": float(matters.any(-1).mean()),
+        "exact": float(exact[:, 0].mean()), "top5_exact": float(exact.any(-1).mean()),
         "rank_ms_median": float(np.median(millis)),
+        "check_first": [int(doubt.sum()), int(right[doubt].sum()), int(right[trusted].sum()), int(trusted.sum())],
+        "mean_confidence_clear": float(sure[truth.clear].mean()),
         "segments": {seg.name: [int(right[truth.clear[:, k], k].sum()), int(truth.clear[:, k].sum())]
                      for k, seg in enumerate(model.tree)},
     }
@@ -96,18 +104,42 @@ def true_lengths(model: Model, bodies: np.ndarray) -> dict[str, float]:
     return {seg.name: float(v) for seg, v in zip(model.tree, d)}
 
 
-def measure(model: Model, network: learned.Network, bodies: np.ndarray, clips: list[np.ndarray],
+def measure(model: Model, network: learned.Network | None, bodies: np.ndarray, clips: list[np.ndarray],
             seed: int) -> dict[str, Any]:
-    """Single-photo measures per band and series accuracy per band for one held-out subject."""
+    """Single-photo measures per band and series accuracy per band for one held-out subject
+    (``network`` None: ``model`` as it is, e.g. the hand-made prior)."""
     rng = np.random.default_rng(seed)
     lengths = true_lengths(model, bodies)
-    out: dict[str, Any] = {"hand_weight": network.hand_weight, "continuity": network.continuity, "bands": {}}
-    with learned.substitute(network):
+    out: dict[str, Any] = {"bands": {}}
+    if network is not None:
+        out.update(hand_weight=network.hand_weight, continuity=network.continuity)
+    with learned.substitute(network) if network is not None else contextlib.nullcontext():
         for name, band in BANDS.items():
             result = single_photo(model, lengths, band_views(bodies[::STEP], rng, band))
             result["series"] = series_accuracy(model, clips, rng, band, 1.0, alone=True)
             out["bands"][name] = result
     return out
+
+
+def hand_made() -> Model:
+    """``taylor_human`` as it was before the learned prior: the hand-made terms and the view term."""
+    data = load_model("taylor_human").to_dict()
+    data["prior"].pop("learned", None)
+    data["prior"]["view"] = {"lower_end_farther": 0.02}
+    return Model.from_dict(data, source="priorbench")
+
+
+def run_baseline(corpus_path: str, seed: int = 0) -> dict[str, Any]:
+    """The hand-made prior on exactly the views :func:`run` judges (it learns nothing, so every
+    subject is unseen)."""
+    corpus = tp.load_corpus(corpus_path)
+    model = hand_made()
+    folds = []
+    for test in tp.subjects_of(corpus):
+        result = measure(model, None, corpus.bodies[corpus.subjects == test], tp.clips_of(corpus, test), seed + 7)
+        result["subject"] = test
+        folds.append(result)
+    return {"corpus": corpus_path, "seed": seed, "folds": folds, "pooled": pooled(folds)}
 
 
 def pooled(results: list[dict[str, Any]]) -> dict[str, Any]:
@@ -121,9 +153,16 @@ def pooled(results: list[dict[str, Any]]) -> dict[str, Any]:
         out[band] = {"accuracy": right / total, "series": sr / st, "series_frames_alone": sa / st,
                      "every_clear_right": float(np.mean([p["every_clear_right"] for p in parts])),
                      "top5_every_clear_right": float(np.mean([p["top5_every_clear_right"] for p in parts])),
+                     "exact": float(np.mean([p["exact"] for p in parts])),
+                     "top5_exact": float(np.mean([p["top5_exact"] for p in parts])),
                      "rms_cm_preset": float(np.mean([p["rms_cm_preset"] for p in parts])),
                      "rms_cm_true": float(np.mean([p["rms_cm_true"] for p in parts])),
-                     "rank_ms_median": float(np.median([p["rank_ms_median"] for p in parts]))}
+                     "rank_ms_median": float(np.median([p["rank_ms_median"] for p in parts])),
+                     "mean_confidence": float(np.average([p["mean_confidence_clear"] for p in parts],
+                                                         weights=[p["clear_segments"] for p in parts]))}
+        doubt, doubt_right, trusted_right, trusted = (sum(p["check_first"][i] for p in parts) for i in range(4))
+        out[band].update(check_first_share=doubt / total, check_first_right=doubt_right / max(doubt, 1),
+                         trusted_right=trusted_right / max(trusted, 1))
     segments: dict[str, list[int]] = {}
     for r in results:
         for b in BANDS:
@@ -183,10 +222,16 @@ def format_report(title: str, result: dict[str, Any]) -> str:
     for key, label, fmt in (("accuracy", "near ends right, clear segments", "{:.1%}"),
                             ("every_clear_right", "photos with every clear one right", "{:.1%}"),
                             ("top5_every_clear_right", "  ... such a choice in the top 5", "{:.1%}"),
+                            ("exact", "photos with every near end right", "{:.1%}"),
+                            ("top5_exact", "  ... the true combination in the top 5", "{:.1%}"),
                             ("series", "series (continuity), clear segments", "{:.1%}"),
                             ("series_frames_alone", "  same views, frame by frame", "{:.1%}"),
                             ("rms_cm_preset", "RMS cm, preset lengths", "{:.2f}"),
                             ("rms_cm_true", "RMS cm, true lengths", "{:.2f}"),
+                            ("mean_confidence", "mean confidence, clear segments", "{:.1%}"),
+                            ("check_first_share", "clear segments listed 'check first'", "{:.1%}"),
+                            ("check_first_right", "  ... of which right", "{:.1%}"),
+                            ("trusted_right", "  the others (>= 80%) right", "{:.1%}"),
                             ("rank_ms_median", "ranking ms per photo (median)", "{:.2f}")):
         lines.append(f"{label:<34}" + "".join(f"{fmt.format(p[b][key]):>9}" for b in list(BANDS) + ["all"]))
     lines.append("per segment (all bands): " + ", ".join(f"{k} {v:.0%}" for k, v in p["segments"].items()))
@@ -200,6 +245,8 @@ def main(argv: Sequence[str] | None = None) -> int:
     parser.add_argument("--seed", type=int, default=0)
     parser.add_argument("--epochs", type=int, default=tp.EPOCHS)
     parser.add_argument("--subjects", help="comma-separated subjects to leave out (default: all)")
+    parser.add_argument("--baseline", action="store_true",
+                        help="also the hand-made prior (as before human12) on the same corpus views")
     parser.add_argument("--json", action="store_true")
     args = parser.parse_args(argv)
     if not args.corpus and not args.bvh:
@@ -209,16 +256,24 @@ def main(argv: Sequence[str] | None = None) -> int:
     if args.corpus:
         subjects = args.subjects.split(",") if args.subjects else None
         out["loso"] = run(args.corpus, args.seed, args.epochs, subjects, log=not args.json)
+    if args.baseline:
+        if not args.corpus:
+            parser.error("--baseline needs --corpus")
+        out["baseline"] = run_baseline(args.corpus, args.seed)
     if args.bvh:
         out["bvh"] = run_bvh(args.bvh, args.seed)
-    command = "python3 -m bench priorbench" + "".join(
-        f" --{k} {shlex.quote(str(v))}" for k, v in (("corpus", args.corpus), ("bvh", args.bvh), ("seed", args.seed),
-                                                    ("epochs", args.epochs), ("subjects", args.subjects)) if v)
+    parts = [("--corpus", args.corpus), ("--bvh", args.bvh), ("--seed", args.seed),
+             ("--epochs", args.epochs if args.corpus else None), ("--subjects", args.subjects)]
+    command = "python3 -m bench priorbench" + "".join(f" {k} {shlex.quote(str(v))}" for k, v in parts
+                                                      if v is not None)
+    command += " --baseline" if args.baseline else ""
     if args.json:
         print(jsonio.dumps(dict(out, command=command)))
         return 0
     if "loso" in out:
         print(format_report("Leave one subject out (6 folds; networks and weights never saw the subject):", out["loso"]))
+    if "baseline" in out:
+        print(format_report("The hand-made prior (before human12) on the same views:", out["baseline"]))
     if "bvh" in out:
         print(format_report(f"The shipped network on {args.bvh} (a subject outside the corpus):", out["bvh"]))
     print(f"\n{time.perf_counter() - start:.0f} s.  Command: {command}")

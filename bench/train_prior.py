@@ -14,7 +14,7 @@ uniform in ``DISTANCE_M``, aimed at the pelvis with a little jitter, a true
 *perspective* projection with the figure ``FIGURE_PX`` tall, uniform pixel
 noise ``+-NOISE_PX``; half of the views are mirror images (x negated, left
 and right exchanged), and each epoch the bodies get other proportions
-(:func:`reproportion`).  The label of a segment is the sign of its true depth
+(:func:`reproportion`) and slightly turned limbs (:func:`jitter`).  The label of a segment is the sign of its true depth
 step in that camera; its weight grows with how foreshortened it is (a segment
 parallel to the image has no near end worth getting right).
 
@@ -62,6 +62,9 @@ CLEAR = 0.2
 #: skeleton.  0.06 did best of 0, 0.06 and 0.12 on held-out subjects 1 and 5 judged both as captured
 #: and with their proportions changed by 0.12 (the mean of the two).
 PROPORTION_SPREAD = 0.06
+#: Limb bones turn by this (degrees, sigma) from epoch to epoch.  10 beat 0 on held-out subjects 1 and 5
+#: (92.1% against 90.9% and 88.5% against 88.0%, mean of as captured and reproportioned); 20 did as 10.
+TURN_DEG = 10.0
 HAND_WEIGHTS = (0.0, 1.0, 2.0, 4.0, 8.0, 16.0, 32.0, 64.0)
 CONTINUITY_CHOICES = (2.0, 4.0, 8.0, 16.0, 32.0, 64.0, 128.0, 256.0)
 #: How the weights are judged: views 5 m away in three elevation bands, every STEP-th pose.
@@ -146,6 +149,39 @@ def reproportion(bodies: np.ndarray, rng: np.random.Generator, spread: float) ->
     return out
 
 
+#: Limb bones turned by :func:`jitter`: (pivot joint, the joints that turn with it), shoulder/hip first.
+_LIMBS = (("left_shoulder", ("left_elbow", "left_hand")), ("left_elbow", ("left_hand",)),
+          ("right_shoulder", ("right_elbow", "right_hand")), ("right_elbow", ("right_hand",)),
+          ("left_hip", ("left_knee", "left_foot")), ("left_knee", ("left_foot",)),
+          ("right_hip", ("right_knee", "right_foot")), ("right_knee", ("right_foot",)))
+
+
+def _rotations(axis: np.ndarray, angle: np.ndarray) -> np.ndarray:
+    """Rotation matrices ``(N, 3, 3)`` about unit-normalized ``axis`` ``(N, 3)`` by ``angle`` ``(N,)`` (Rodrigues)."""
+    axis = axis / np.maximum(np.linalg.norm(axis, axis=-1, keepdims=True), 1e-12)
+    k = np.zeros(axis.shape[:-1] + (3, 3))
+    k[..., 0, 1], k[..., 0, 2], k[..., 1, 2] = -axis[..., 2], axis[..., 1], -axis[..., 0]
+    k = k - np.swapaxes(k, -1, -2)
+    a = angle[..., None, None]
+    return np.eye(3) + np.sin(a) * k + (1 - np.cos(a)) * (k @ k)
+
+
+def jitter(bodies: np.ndarray, rng: np.random.Generator, sigma_deg: float) -> np.ndarray:
+    """``bodies`` with every limb bone turned about its root joint by a random small rotation (random
+    axis, angle ``normal(0, sigma_deg)``), the joints below it carried along, lengths kept: poses
+    near the corpus's that no subject struck."""
+    if sigma_deg <= 0:
+        return bodies
+    j = learned.CANONICAL_JOINTS.index
+    out = bodies.copy()
+    for pivot, moved in _LIMBS:
+        turn = _rotations(rng.normal(size=(len(bodies), 3)), rng.normal(0, np.radians(sigma_deg), len(bodies)))
+        centre = out[:, j(pivot)][:, None]
+        idx = [j(m) for m in moved]
+        out[:, idx] = centre + np.einsum("nij,nkj->nki", turn, out[:, idx] - centre)
+    return out
+
+
 def look_at(eye: np.ndarray, target: np.ndarray) -> np.ndarray:
     """World-to-camera rotations ``(N, 3, 3)`` (rows: x right, y up, z toward the viewer)."""
     z = eye - target
@@ -222,16 +258,17 @@ class MLP:
 
 
 def train(bodies: np.ndarray, seed: int, epochs: int = EPOCHS, hidden: Sequence[int] = HIDDEN,
-          log: bool = False, spread: float = PROPORTION_SPREAD) -> learned.Network:
+          log: bool = False, spread: float = PROPORTION_SPREAD, turn_deg: float = TURN_DEG) -> learned.Network:
     """Fit the network to ``bodies`` ``(N, 14, 3)``, seen with other proportions (``spread``, see
-    :func:`reproportion`) each epoch; ``hand_weight`` is left at 0."""
+    :func:`reproportion`) and limbs turned a little (``turn_deg``, see :func:`jitter`) each epoch;
+    ``hand_weight`` is left at 0."""
     rng = np.random.default_rng(seed)
     probe = views(bodies, rng)
     x0 = learned.features(probe.plane)
     mean, scale = x0.mean(0).astype(np.float32), (x0.std(0) + 1e-3).astype(np.float32)
     net = MLP([learned.FEATURES, *hidden, len(learned.CANONICAL_SEGMENTS)], rng)
     for epoch in range(epochs):
-        v = views(reproportion(bodies, rng, spread), rng)
+        v = views(jitter(reproportion(bodies, rng, spread), rng, turn_deg), rng)
         x = ((learned.features(v.plane) - mean) / scale).astype(np.float32)
         near, fore = v.labels()
         y = near.astype(np.float32)

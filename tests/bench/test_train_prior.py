@@ -67,3 +67,21 @@ def test_reproportioned_bodies_keep_directions_and_midpoints_and_scale_bones_ali
     for mid, (a, b) in learned.MIDPOINTS.items():
         np.testing.assert_allclose(out[:, j(mid)], 0.5 * (out[:, j(a)] + out[:, j(b)]), atol=1e-12)
     np.testing.assert_array_equal(train_prior.reproportion(bodies, np.random.default_rng(7), 0.0), bodies)
+
+
+def test_jittered_bodies_keep_every_bone_length_and_the_torso():
+    bodies = _synthetic_corpus(20, np.random.default_rng(8))
+    out = train_prior.jitter(bodies, np.random.default_rng(9), 10.0)
+    length = lambda b: np.linalg.norm(b[:, learned._B] - b[:, learned._A], axis=-1)  # noqa: E731
+    np.testing.assert_allclose(length(out), length(bodies), rtol=1e-9)
+    torso = [learned.CANONICAL_JOINTS.index(n) for n in ("left_shoulder", "right_shoulder", "left_hip",
+                                                          "right_hip", "shoulder_center", "hip_center")]
+    np.testing.assert_array_equal(out[:, torso], bodies[:, torso])
+    turned = np.degrees(np.arccos(np.clip(np.sum(_unit(out[:, learned._B] - out[:, learned._A])
+                                                  * _unit(bodies[:, learned._B] - bodies[:, learned._A]), -1), -1, 1)))
+    assert 2 < np.median(turned[:, [0, 1, 5, 6]]) < 30          # limbs turned by about the sigma
+    np.testing.assert_array_equal(train_prior.jitter(bodies, np.random.default_rng(9), 0.0), bodies)
+
+
+def _unit(v):
+    return v / np.linalg.norm(v, axis=-1, keepdims=True)
