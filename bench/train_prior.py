@@ -117,7 +117,7 @@ class Views:
 
     def labels(self) -> tuple[np.ndarray, np.ndarray]:
         """``(near (N, 11), foreshortening |dz|/length (N, 11))`` from the truth."""
-        d = self.truth[:, learned._B] - self.truth[:, learned._A]
+        d = self.truth[:, learned.SEG_B] - self.truth[:, learned.SEG_A]
         length = np.maximum(np.linalg.norm(d, axis=-1), 1e-9)
         return d[..., 2] > 0, np.abs(d[..., 2]) / length
 
@@ -196,7 +196,7 @@ def views(bodies: np.ndarray, rng: np.random.Generator, elevation_deg: tuple[flo
           mirror: float = 0.5, jitter_m: float = 0.15) -> Views:
     """One random perspective view of each body (module docstring)."""
     n = len(bodies)
-    pelvis = bodies[:, learned._J["hip_center"]]
+    pelvis = bodies[:, learned.JOINT["hip_center"]]
     yaw = rng.uniform(0, 2 * np.pi, n)
     elevation = rng.uniform(*elevation_deg, n)
     el = np.radians(elevation)
@@ -214,7 +214,7 @@ def views(bodies: np.ndarray, rng: np.random.Generator, elevation_deg: tuple[flo
     plane = focal[:, None, None] * camera[..., :2] / depth[..., None]
     plane[:, :12] += rng.uniform(-noise_px, noise_px, (n, 12, 2))
     plane = learned.canonical_plane(plane[:, :12])
-    truth = camera - camera[:, learned._J["hip_center"]][:, None]
+    truth = camera - camera[:, learned.JOINT["hip_center"]][:, None]
     return Views(plane, truth, elevation)
 
 

@@ -53,12 +53,13 @@ CANONICAL_SEGMENTS = (
 )
 CANONICAL_HEIGHT = 70.0
 MIDPOINTS = {"shoulder_center": ("left_shoulder", "right_shoulder"), "hip_center": ("left_hip", "right_hip")}
-_J = {name: j for j, name in enumerate(CANONICAL_JOINTS)}
-_A = np.array([_J[a] for _, a, _, _ in CANONICAL_SEGMENTS])
-_B = np.array([_J[b] for _, _, b, _ in CANONICAL_SEGMENTS])
-_L = np.array([length for *_, length in CANONICAL_SEGMENTS])
+#: Index of each canonical joint; each canonical segment's ends and relative length.
+JOINT = {name: j for j, name in enumerate(CANONICAL_JOINTS)}
+SEG_A = np.array([JOINT[a] for _, a, _, _ in CANONICAL_SEGMENTS])
+SEG_B = np.array([JOINT[b] for _, _, b, _ in CANONICAL_SEGMENTS])
+SEG_LENGTH = np.array([length for *_, length in CANONICAL_SEGMENTS])
 #: Left/right partner of every canonical joint and segment (for mirror images).
-MIRROR_JOINTS = np.array([_J[n.replace("left_", "@").replace("right_", "left_").replace("@", "right_")]
+MIRROR_JOINTS = np.array([JOINT[n.replace("left_", "@").replace("right_", "left_").replace("@", "right_")]
                           for n in CANONICAL_JOINTS])
 _SEG = {name: k for k, (name, *_) in enumerate(CANONICAL_SEGMENTS)}
 MIRROR_SEGMENTS = np.array([_SEG[n.replace("left_", "@").replace("right_", "left_").replace("@", "right_")]
@@ -69,23 +70,23 @@ _EPS = 1e-9
 
 def canonical_plane(points12: np.ndarray) -> np.ndarray:
     """The 12 canonical points ``(F, 12, 2)`` (image plane, y up) plus the two midpoints: ``(F, 14, 2)``."""
-    shoulders = 0.5 * (points12[:, _J["left_shoulder"]] + points12[:, _J["right_shoulder"]])
-    hips = 0.5 * (points12[:, _J["left_hip"]] + points12[:, _J["right_hip"]])
+    shoulders = 0.5 * (points12[:, JOINT["left_shoulder"]] + points12[:, JOINT["right_shoulder"]])
+    hips = 0.5 * (points12[:, JOINT["left_hip"]] + points12[:, JOINT["right_hip"]])
     return np.concatenate([points12, shoulders[:, None], hips[:, None]], axis=1)
 
 
 def features(plane: np.ndarray) -> np.ndarray:
     """Network inputs ``(F, FEATURES)`` from canonical image-plane points ``(F, 14, 2)``."""
-    d = plane[:, _B] - plane[:, _A]                                  # (F, 11, 2)
+    d = plane[:, SEG_B] - plane[:, SEG_A]                                # (F, 11, 2)
     extent = np.sqrt((d ** 2).sum(-1))
-    s = np.maximum((extent / _L).max(-1), _EPS)                      # canonical s_min
-    direction = d / (s[:, None, None] * _L[None, :, None])           # |.| <= 1
+    s = np.maximum((extent / SEG_LENGTH).max(-1), _EPS)                  # canonical s_min
+    direction = d / (s[:, None, None] * SEG_LENGTH[None, :, None])       # |.| <= 1
     depth = np.sqrt(np.maximum(0.0, 1.0 - (direction ** 2).sum(-1)))
-    rel = (plane[:, :12] - plane[:, _J["hip_center"]][:, None]) / (s[:, None, None] * CANONICAL_HEIGHT)
+    rel = (plane[:, :12] - plane[:, JOINT["hip_center"]][:, None]) / (s[:, None, None] * CANONICAL_HEIGHT)
     return np.concatenate([rel.reshape(len(plane), -1), direction.reshape(len(plane), -1), depth], axis=1)
 
 
-def mirror_features(plane: np.ndarray) -> np.ndarray:
+def mirror_plane(plane: np.ndarray) -> np.ndarray:
     """``plane`` seen in a mirror: x negated, left and right joints exchanged."""
     out = plane[:, MIRROR_JOINTS].copy()
     out[..., 0] *= -1
@@ -189,7 +190,7 @@ def probabilities(network: Network, plane: np.ndarray) -> np.ndarray:
     The mean of the network's answers for the photo and for its mirror image
     (the network saw both in training; averaging makes it exactly mirror-symmetric).
     """
-    both = np.concatenate([plane, mirror_features(plane)])
+    both = np.concatenate([plane, mirror_plane(plane)])
     logits = network.logits(features(both).astype(np.float32)).astype(float)
     p = 1.0 / (1.0 + np.exp(-np.clip(logits, -30, 30)))
     direct, mirrored = p[:len(plane)], p[len(plane):][:, MIRROR_SEGMENTS]

@@ -41,11 +41,11 @@ def test_views_are_true_perspective_projections_with_labels_from_depth():
     bodies = _synthetic_corpus(5, np.random.default_rng(4))
     v = train_prior.views(bodies, np.random.default_rng(5), noise_px=0.0, mirror=0.0, jitter_m=0.0)
     near, fore = v.labels()
-    d = v.truth[:, learned._B] - v.truth[:, learned._A]
+    d = v.truth[:, learned.SEG_B] - v.truth[:, learned.SEG_A]
     np.testing.assert_array_equal(near, d[..., 2] > 0)
     np.testing.assert_allclose(fore, np.abs(d[..., 2]) / np.linalg.norm(d, axis=-1))
     # lengths survive the camera (a rigid motion)
-    true = np.linalg.norm(bodies[:, learned._B] - bodies[:, learned._A], axis=-1)
+    true = np.linalg.norm(bodies[:, learned.SEG_B] - bodies[:, learned.SEG_A], axis=-1)
     np.testing.assert_allclose(np.linalg.norm(d, axis=-1), true, rtol=1e-9)
 
 
@@ -72,13 +72,13 @@ def test_reproportioned_bodies_keep_directions_and_midpoints_and_scale_bones_ali
 def test_jittered_bodies_keep_every_bone_length_and_the_torso():
     bodies = _synthetic_corpus(20, np.random.default_rng(8))
     out = train_prior.jitter(bodies, np.random.default_rng(9), 10.0)
-    length = lambda b: np.linalg.norm(b[:, learned._B] - b[:, learned._A], axis=-1)  # noqa: E731
+    length = lambda b: np.linalg.norm(b[:, learned.SEG_B] - b[:, learned.SEG_A], axis=-1)  # noqa: E731
     np.testing.assert_allclose(length(out), length(bodies), rtol=1e-9)
     torso = [learned.CANONICAL_JOINTS.index(n) for n in ("left_shoulder", "right_shoulder", "left_hip",
                                                           "right_hip", "shoulder_center", "hip_center")]
     np.testing.assert_array_equal(out[:, torso], bodies[:, torso])
-    turned = np.degrees(np.arccos(np.clip(np.sum(_unit(out[:, learned._B] - out[:, learned._A])
-                                                  * _unit(bodies[:, learned._B] - bodies[:, learned._A]), -1), -1, 1)))
+    turned = np.degrees(np.arccos(np.clip(np.sum(_unit(out[:, learned.SEG_B] - out[:, learned.SEG_A])
+                                                  * _unit(bodies[:, learned.SEG_B] - bodies[:, learned.SEG_A]), -1), -1, 1)))
     assert 2 < np.median(turned[:, [0, 1, 5, 6]]) < 30          # limbs turned by about the sigma
     np.testing.assert_array_equal(train_prior.jitter(bodies, np.random.default_rng(9), 0.0), bodies)
 

@@ -87,7 +87,7 @@ def test_the_prior_is_mirror_symmetric(seed):
     plane = learned.canonical_plane(rng.normal(0, 50, (3, 12, 2)))
     net = learned.load_network("human12")
     p = learned.probabilities(net, plane)
-    q = learned.probabilities(net, learned.mirror_features(plane))[:, learned.MIRROR_SEGMENTS]
+    q = learned.probabilities(net, learned.mirror_plane(plane))[:, learned.MIRROR_SEGMENTS]
     across = np.array(["girdle" in n for n, *_ in learned.CANONICAL_SEGMENTS])
     np.testing.assert_allclose(p, np.where(across, 1 - q, q), atol=1e-6)
     assert ((p > 0) & (p < 1)).all()
