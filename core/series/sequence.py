@@ -77,7 +77,7 @@ class Series:
     skipped: tuple[Flag, ...]
     sweeps: int = 0
     #: (F, S) each frame's own probability that the chosen near end is right (its photo alone)
-    confidence: np.ndarray | None = None
+    near_confidence: np.ndarray | None = None
 
     def flagged_frames(self) -> list[int]:
         return sorted({f.frame for f in self.flags})

@@ -167,3 +167,22 @@ def test_bad_input_names_the_frame_or_segment(kwargs, match):
 def test_a_series_of_nobody_is_refused():
     with pytest.raises(InputError, match="no frame of the series"):
         series.reconstruct_series(HUMAN, np.full((3, len(HUMAN.observed), 2), np.nan))
+
+
+def test_frames_with_an_uncertain_clear_near_end_are_flagged_and_none_else():
+    truth, pixels = walking(24, s=3.0, noise=1.0, seed=2)
+    result = series.reconstruct_series(HUMAN, pixels, s=3.3)
+    sure = result.near_confidence
+    assert sure.shape == (24, len(HUMAN.tree)) and ((sure >= 0) & (sure <= 1)).all()
+    ratio = solver.depth_magnitudes(HUMAN, solver.image_plane(HUMAN, result.pixels), result.s) / HUMAN.lengths
+    expect = {int(result.frames[f]) for f in np.flatnonzero(((sure < 0.8) & (ratio > 0.2)).any(-1))}
+    flagged = {f.frame for f in result.flags if f.kind == "uncertain"}
+    assert flagged == expect
+    # a near end the user sets by hand is never "uncertain": it is theirs
+    f, k = next(iter(np.argwhere((sure < 0.8) & (ratio > 0.2))), (None, None))
+    if f is not None:
+        seg = HUMAN.tree[int(k)]
+        fixed = series.reconstruct_series(HUMAN, pixels, s=3.3,
+                                          near_overrides={int(result.frames[f]): {seg.name: seg.a}})
+        texts = [str(x) for x in fixed.flags if x.kind == "uncertain" and x.frame == int(result.frames[f])]
+        assert not any(seg.name + " (" in t for t in texts)
