@@ -57,8 +57,10 @@ SOLVED_FRAMES = "series_solved"
 SOLVED_NEAR = "series_near"
 SOLVED_S = "series_s"
 SOLVED_S_MIN = "series_s_min"
+SOLVED_CONFIDENCE = "series_near_confidence"
+SOLVED_CHECK = "series_check_first"
 #: The keys of a solved series (forgotten together when the keypoints change).
-SOLVED = (SOLVED_FRAMES, SOLVED_NEAR, SOLVED_S, SOLVED_S_MIN)
+SOLVED = (SOLVED_FRAMES, SOLVED_NEAR, SOLVED_S, SOLVED_S_MIN, SOLVED_CONFIDENCE, SOLVED_CHECK)
 
 
 # ------------------------------------------------------------------ the ID-property accessors

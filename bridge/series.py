@@ -170,6 +170,8 @@ def write_series(fig: Any, result: Any) -> None:
     fig[figure.SOLVED_NEAR] = result.near.astype(int).ravel().tolist()
     fig[figure.SOLVED_S] = [float(v) for v in result.s]
     fig[figure.SOLVED_S_MIN] = [float(v) for v in result.s_min]
+    fig[figure.SOLVED_CONFIDENCE] = np.asarray(result.near_confidence, dtype=float).ravel().tolist()
+    fig[figure.SOLVED_CHECK] = np.asarray(result.check_first, dtype=int).ravel().tolist()
     fig.flags.clear()
     numbers = np.array(fig[FRAMES], dtype=np.int64)
     first = int(numbers[0])
@@ -180,8 +182,8 @@ def write_series(fig: Any, result: Any) -> None:
 
 
 def show_solved(fig: Any, number: int) -> None:
-    """Show the solved near ends and ``s`` of keypoint frame ``number`` (raw writes: no update);
-    nothing when that frame was not solved."""
+    """Show the solved near ends, ``s`` and near-end confidence of keypoint frame ``number`` (raw
+    writes: no update); nothing when that frame was not solved."""
     if figure.SOLVED_FRAMES not in fig.keys():
         return
     solved = np.array(fig[figure.SOLVED_FRAMES], dtype=np.int64)
@@ -195,6 +197,13 @@ def show_solved(fig: Any, number: int) -> None:
             item["near_b"] = bool(flag)
     fig[figure.S_MIN] = float(fig[figure.SOLVED_S_MIN][k])
     fig[figure.S_VALUE] = float(fig[figure.SOLVED_S][k])
+    if figure.SOLVED_CONFIDENCE in fig.keys():   # the list shows that frame's confidence, not the last pose's
+        names = [item.name for item in fig.segments]
+        sure = fig[figure.SOLVED_CONFIDENCE][k * count:(k + 1) * count]
+        check = fig[figure.SOLVED_CHECK][k * count:(k + 1) * count]
+        if len(sure) == count == len(check):
+            figure.set_near_confidence(fig, dict(zip(names, (float(v) for v in sure))),
+                                       [n for n, c in zip(names, check) if c])
 
 
 # ------------------------------------------------------------------ scrubbing

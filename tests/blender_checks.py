@@ -122,6 +122,7 @@ def check_series(r: dict) -> None:
     assert not r["cancel_wrote"] and r["cancel_scene_unchanged"]
     assert r["help_code"] == 0
     ui = r["ui"]
+    assert ui["scrub_confidence"] and ui["scrub_confidence_differs"]
     for key in ("add_photo", "import", "bake", "flip", "rebake", "export_bvh", "export_fbx", "jump"):
         assert ui[key][0] == ["FINISHED"], (key, ui[key])
     assert ui["frame_range"] == [1, 48] and ui["photos"] == 48 and ui["photo_at_11"] == "walk_000000000010.png"

@@ -78,6 +78,8 @@ class Series:
     sweeps: int = 0
     #: (F, S) each frame's own probability that the chosen near end is right (its photo alone)
     near_confidence: np.ndarray | None = None
+    #: (F, S) near ends worth checking first: uncertain, clearly foreshortened, not set by hand
+    check_first: np.ndarray | None = None
 
     def flagged_frames(self) -> list[int]:
         return sorted({f.frame for f in self.flags})
@@ -393,12 +395,14 @@ def steps(model: Model, pixels: np.ndarray, frames: np.ndarray | None = None, s:
         yield "near ends", done, total
     joints = solver.solve(model, completed, scale, near)
     sure = np.where(near, marginals, 1.0 - marginals)
-    flags = _flags(model, frames, completed, scale, near, inferred, fixed, confidence, confidence_drop, sure)
+    matters = solver.depth_magnitudes(model, completed, scale) / model.lengths > FLIP_MATTERS
+    doubt = matters & (sure < UNCERTAIN) & ~fixed
+    flags = _flags(model, frames, matters, near, inferred, fixed, confidence, confidence_drop, sure, doubt)
     kept = set(frames.tolist())
     flags = sorted(flags + [f for f in swap_flags if f.frame in kept], key=lambda x: (x.frame, x.kind))
     yield "solved", len(frames), len(frames)
     return Series(model, frames, joints, pixels, scale, low, limiting, near, inferred, scores,
-                  tuple(flags), tuple(sorted(skipped, key=lambda x: x.frame)), sweeps, sure)
+                  tuple(flags), tuple(sorted(skipped, key=lambda x: x.frame)), sweeps, sure, doubt)
 
 
 def reconstruct_series(model: Model, pixels: np.ndarray, frames: np.ndarray | None = None,
@@ -407,13 +411,10 @@ def reconstruct_series(model: Model, pixels: np.ndarray, frames: np.ndarray | No
     return run(steps(model, pixels, frames, **options))
 
 
-def _flags(model: Model, frames: np.ndarray, plane: np.ndarray, s: np.ndarray, near: np.ndarray,
+def _flags(model: Model, frames: np.ndarray, matters: np.ndarray, near: np.ndarray,
            inferred: np.ndarray, fixed: np.ndarray, confidence: np.ndarray | None,
-           drop: float, sure: np.ndarray) -> list[Flag]:
+           drop: float, sure: np.ndarray, doubt: np.ndarray) -> list[Flag]:
     out: list[Flag] = []
-    ratio = solver.depth_magnitudes(model, plane, s) / model.lengths
-    matters = ratio > FLIP_MATTERS
-    doubt = matters & (sure < UNCERTAIN) & ~fixed
     for f in np.flatnonzero(doubt.any(-1)):
         names = [f"{model.tree[k].name} ({sure[f, k]:.0%})" for k in np.flatnonzero(doubt[f])]
         out.append(Flag(int(frames[f]), "uncertain", "near ends to check: " + ", ".join(names)))

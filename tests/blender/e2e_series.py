@@ -272,6 +272,19 @@ ui["bake"] = run(bpy.ops.photo_pose.bake_series)
 rig = fig.rig
 ui["rig_keys"] = sorted({len(v) for v in keys_of(rig).values()})
 ui["flags"] = len(fig.flags)
+# scrubbing a baked series shows each frame's own near-end confidence and what to check first
+figure_io = submodule("bridge.figure")
+names = [seg.name for seg in model.tree]
+sure_all = np.array(fig["series_near_confidence"]).reshape(-1, len(names))
+check_all = np.array(fig["series_check_first"]).reshape(-1, len(names)).astype(bool)
+shown = {}
+for frame in (11, 31):
+    scene.frame_set(frame)
+    shown[frame] = (figure_io.near_confidence(fig), figure_io.check_first(fig))
+ui["scrub_confidence"] = all(
+    np.allclose([shown[f][0][n] for n in names], sure_all[f - 1]) and
+    shown[f][1] == [n for n, c in zip(names, check_all[f - 1]) if c] for f in shown)
+ui["scrub_confidence_differs"] = shown[11][0] != shown[31][0]
 # flip a near end on frame 11 by hand: an override, kept when baking again
 scene.frame_set(11)
 k = [seg.name for seg in model.tree].index("left_forearm")
