@@ -25,7 +25,10 @@ class PHOTOPOSE_OT_auto_near_ends(NeedsFigure, bpy.types.Operator):
         near, score = single.auto_near(fig)
         figure.write_near(fig, figure.model_of(fig), near)
         single.repose(fig)
-        self.report({"INFO"}, f"most plausible near ends chosen (penalty {score:.4f})")
+        check = figure.check_first(fig)
+        advice = (f"check first: {', '.join(n.replace('_', ' ') for n in check)}" if check
+                  else "every clearly foreshortened one is likely right")
+        self.report({"INFO"}, f"most plausible near ends chosen (penalty {score:.4f}); {advice}")
         return {"FINISHED"}
 
 
