@@ -147,20 +147,24 @@ def _select(idx: _Indexed, which: np.ndarray) -> _Indexed:
                     idx.view_segments[masks[3]] if idx.view else idx.view_segments)
 
 
-def term_values(model: Model, poses: np.ndarray, previous: np.ndarray | None = None,
-                which: np.ndarray | None = None) -> np.ndarray:
+def term_values(model: Model, poses: np.ndarray | None, previous: np.ndarray | None = None,
+                which: np.ndarray | None = None, components: np.ndarray | None = None) -> np.ndarray:
     """Every prior term of every pose, ``(..., T)``: hinges, limits, twists, then (with
     ``previous``) one continuity term per tree segment.  :func:`penalty` is their sum.
 
     ``which`` (booleans over the terms without continuity, in that order)
-    evaluates only those terms, in the same order.
+    evaluates only those terms, in the same order.  ``components`` may give the
+    poses component-first, ``(3, ..., J)`` (then ``poses`` is only needed with ``previous``).
     """
     parts: list[np.ndarray] = []
     idx = _indexed(model)
     if idx is not None and which is not None:
         idx = _select(idx, np.asarray(which, dtype=bool))
+    if components is None:
+        assert poses is not None
+        components = np.ascontiguousarray(np.moveaxis(poses, -1, 0))
     if idx is not None:
-        comp = np.ascontiguousarray(np.moveaxis(poses, -1, 0))
+        comp = components
         frame = _frame3(idx, comp)
         pa, pb, ca, cb, bend, rest, weight, tolerance = idx.hinge
         if len(pa):
@@ -192,9 +196,9 @@ def term_values(model: Model, poses: np.ndarray, previous: np.ndarray | None = N
             d = comp[..., model.seg_b[k]] - comp[..., model.seg_a[k]]
             parts.append(idx.view * np.maximum(0.0, -d[1] * d[2]) / model.lengths[k] ** 2)
     if previous is not None:
-        parts.append(continuity_terms(model, poses, previous))
+        parts.append(continuity_terms(model, np.moveaxis(components, 0, -1) if poses is None else poses, previous))
     if not parts:
-        return np.zeros(poses.shape[:-2] + (0,))
+        return np.zeros(components.shape[1:-1] + (0,))
     return np.concatenate(parts, axis=-1)
 
 

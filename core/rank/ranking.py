@@ -15,7 +15,7 @@ from ..errors import InputError
 from ..model import Model
 from . import learned
 from .prior import frame_dependencies, term_dependencies, term_values
-from ..solve.solver import assemble, depth_magnitudes
+from ..solve.solver import assemble, assemble_components, depth_magnitudes
 
 #: A chosen near end less likely than this to be right is worth a look ("check first") ...
 UNCERTAIN = 0.8
@@ -51,6 +51,13 @@ def combination_poses(model: Model, plane: np.ndarray, s: np.ndarray,
     return assemble(model, plane, s, dz)
 
 
+def _pose_components(model: Model, plane: np.ndarray, s: np.ndarray, near: np.ndarray) -> np.ndarray:
+    """:func:`combination_poses` component-first, ``(3, F, C, J)`` (what the prior's terms read)."""
+    magnitude = depth_magnitudes(model, plane, s)[:, None, :]
+    dz = np.where(near[None], magnitude, -magnitude)
+    return assemble_components(model, plane, s, dz)
+
+
 def _gather(cost: np.ndarray, rows: np.ndarray) -> np.ndarray:
     """Sum over segments of per-flag costs ``(F, S, 2)`` for near-end ``rows`` ``(C, S)``: ``(F, C)``."""
     return cost[:, :, 0].sum(-1)[:, None] + (cost[:, :, 1] - cost[:, :, 0]) @ rows.T.astype(float)
@@ -80,7 +87,7 @@ def scores(model: Model, plane: np.ndarray, s: np.ndarray, rows: np.ndarray,
         blocks.append(sub)
         codes.append(rows[:, dep].astype(np.intp) @ (1 << np.arange(len(dep))))
     probes = np.concatenate(blocks)
-    values = term_values(model, combination_poses(model, plane, s, probes), previous)
+    values = term_values(model, None, previous, components=_pose_components(model, plane, s, probes))
     start = 0
     for t, (block, code) in enumerate(zip(blocks, codes)):
         weight = hand if t < prior_terms else 1.0
@@ -204,11 +211,11 @@ def factor_tables(model: Model, plane: np.ndarray, s: np.ndarray,
             out += _gather(np.where(own[None, :, None], learnt[0], 0.0), rows)
         if not mask.any():
             return out
-        poses = combination_poses(model, plane, s, rows)
+        components = _pose_components(model, plane, s, rows)
         weight = np.where(np.arange(len(deps)) < prior_terms, hand, 1.0)[mask]
         if previous is not None:  # continuity terms: evaluate everything, keep the block's
-            return out + (term_values(model, poses, previous)[..., mask] * weight).sum(-1)
-        return out + hand * term_values(model, poses, None, mask[:prior_terms]).sum(-1)
+            return out + (term_values(model, None, previous, components=components)[..., mask] * weight).sum(-1)
+        return out + hand * term_values(model, None, None, mask[:prior_terms], components=components).sum(-1)
 
     hub_only = block_sum(probes[0], -1)
     tables = [block_sum(block, i).reshape(frames, len(hub_rows), len(local))

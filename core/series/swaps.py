@@ -63,28 +63,58 @@ def fix_swaps(model: Model, pixels: np.ndarray) -> tuple[np.ndarray, list[Swap]]
     span = np.where(np.isfinite(span) & (span > 0), span, 1.0)
     left = np.array([p[0] for p in pairs])
     right = np.array([p[1] for p in pairs])
-    last = out[0].copy()                      # each joint's last seen (corrected) position ...
-    velocity = np.zeros_like(last)            # ... and its motion per frame since the one before
+    # Every frame at once as if nothing were swapped; the exact frame-by-frame pass (each
+    # decision moves the state on) starts at the first frame that test flags, if any.
+    last_seen, velocity_after = _unswapped_state(out, seen)
+    flips = _decide(out[1:, left], out[1:, right], (last_seen + velocity_after)[:-1], left, right, span[1:])
+    candidates = np.flatnonzero(flips.any(-1)) + 1
     swaps: list[Swap] = []
-    for f in range(1, len(out)):
+    if not len(candidates):
+        return order, swaps
+    first = int(candidates[0])
+    last = last_seen[first - 1].copy()        # each joint's last seen (corrected) position ...
+    velocity = velocity_after[first - 1].copy()   # ... and its motion per frame since the one before
+    for f in range(first, len(out)):
         a, b = out[f, left], out[f, right]                       # (P, 2) each
-        guess = last + velocity                                  # where each joint should be now
-        pa, pb = guess[left], guess[right]
-        keep = _dist(a, pa) + _dist(b, pb)
-        cross = _dist(a, pb) + _dist(b, pa)
-        usable = np.isfinite(keep) & np.isfinite(cross)
-        apart = np.linalg.norm(a - b, axis=-1) > MIN_APART * span[f]
-        flip = usable & apart & (cross < MARGIN * keep)
+        flip = _decide(a[None], b[None], (last + velocity)[None], left, right, span[f:f + 1])[0]
         if flip.any():
             out[f, left[flip]], out[f, right[flip]] = b[flip], a[flip]
             order[f, left[flip]], order[f, right[flip]] = right[flip], left[flip]
             swaps.append(Swap(f, tuple(pairs[k][2] for k in np.flatnonzero(flip))))
-        seen = ~np.isnan(out[f, :, 0])
-        moved = out[f, seen] - last[seen]
-        velocity[seen] = np.where(np.isfinite(moved), moved, 0.0)
-        velocity[~seen] = 0.0
-        last[seen] = out[f, seen]
+        now = ~np.isnan(out[f, :, 0])
+        moved = out[f, now] - last[now]
+        velocity[now] = np.where(np.isfinite(moved), moved, 0.0)
+        velocity[~now] = 0.0
+        last[now] = out[f, now]
     return order, swaps
+
+
+def _unswapped_state(out: np.ndarray, seen: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Per frame ``f``: each joint's last seen position up to ``f`` and its motion since the seen
+    position before (0 when not seen at ``f``), both ``(F, n, 2)``, as :func:`fix_swaps`'s pass keeps
+    them when no label is exchanged (NaN for a joint not seen yet)."""
+    frames, joints = seen.shape
+    upto = np.maximum.accumulate(np.where(seen, np.arange(frames)[:, None], -1), axis=0)
+    last = out[np.maximum(upto, 0), np.arange(joints)]
+    last[upto < 0] = np.nan
+    velocity = np.zeros_like(last)
+    with np.errstate(invalid="ignore"):
+        moved = out[1:] - last[:-1]
+    velocity[1:] = np.where(seen[1:, :, None] & np.isfinite(moved), moved, 0.0)
+    return last, velocity
+
+
+def _decide(a: np.ndarray, b: np.ndarray, guess: np.ndarray, left: np.ndarray, right: np.ndarray,
+            span: np.ndarray) -> np.ndarray:
+    """``(F, P)`` True where a pair's labels should be exchanged: ``a``, ``b`` ``(F, P, 2)`` its left and
+    right points, ``guess`` ``(F, n, 2)`` where every joint should be, ``span`` ``(F,)`` figure sizes."""
+    pa, pb = guess[:, left], guess[:, right]
+    keep = _dist(a, pa) + _dist(b, pb)
+    cross = _dist(a, pb) + _dist(b, pa)
+    usable = np.isfinite(keep) & np.isfinite(cross)
+    apart = np.linalg.norm(a - b, axis=-1) > MIN_APART * span[:, None]
+    with np.errstate(invalid="ignore"):
+        return usable & apart & (cross < MARGIN * keep)
 
 
 def _dist(p: np.ndarray, q: np.ndarray) -> np.ndarray:

@@ -200,6 +200,19 @@ def assemble(model: Model, plane: np.ndarray, s: np.ndarray, dz: np.ndarray) -> 
     return out
 
 
+def assemble_components(model: Model, plane: np.ndarray, s: np.ndarray, dz: np.ndarray) -> np.ndarray:
+    """:func:`assemble` component-first, ``(3, F, ..., J)`` (x, y, z planes, each contiguous): what the
+    prior's terms read, without the strided writes and the transposed copy."""
+    z = dz @ model.depth_matrix.T
+    out = np.empty((3,) + z.shape)
+    shape = (plane.shape[0],) + (1,) * (dz.ndim - 2) + (plane.shape[1],)
+    scale = s.reshape((plane.shape[0],) + (1,) * (dz.ndim - 1))
+    out[0] = (plane[..., 0] / scale.reshape(-1, 1)).reshape(shape)
+    out[1] = (plane[..., 1] / scale.reshape(-1, 1)).reshape(shape)
+    out[2] = z
+    return out
+
+
 def solve(model: Model, plane: np.ndarray, s: np.ndarray, near: np.ndarray) -> np.ndarray:
     """Reconstruction of fully observed frames at checked scales ``s`` with near ends ``near``."""
     magnitude = depth_magnitudes(model, plane, s)

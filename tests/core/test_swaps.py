@@ -101,3 +101,55 @@ def test_legs_crossing_fast_in_a_side_view_are_not_a_swap():
     assert swaps.fix_swaps(HUMAN, fast)[1] == []
     bad = exchange(fast, slice(5, 8), ("knee", "foot"))
     assert [s.f for s in swaps.fix_swaps(HUMAN, bad)[1]] == [5, 6, 7]
+
+
+def _reference(model, pixels):
+    """The rule of core.series.swaps written plainly, frame after frame (an independent reference)."""
+    pairs = swaps.pairs_of(model)
+    out = pixels.copy()
+    flipped = []
+    last = out[0].copy()
+    velocity = np.zeros_like(last)
+    for f in range(1, len(out)):
+        seen = ~np.isnan(out[f, :, 0])
+        span = np.ptp(out[f, seen], axis=0).max() if seen.sum() > 1 else 0.0
+        span = span if span > 0 else 1.0
+        found = []
+        for k, (l, r, _) in enumerate(pairs):
+            a, b = out[f, l].copy(), out[f, r].copy()
+            ga, gb = last[l] + velocity[l], last[r] + velocity[r]
+            keep = np.linalg.norm(a - ga) + np.linalg.norm(b - gb)
+            cross = np.linalg.norm(a - gb) + np.linalg.norm(b - ga)
+            if np.isfinite(keep) and np.isfinite(cross) and np.linalg.norm(a - b) > swaps.MIN_APART * span \
+                    and cross < swaps.MARGIN * keep:
+                out[f, l], out[f, r] = b, a
+                found.append(k)
+        if found:
+            flipped.append((f, tuple(found)))
+        for j in range(out.shape[1]):
+            if not np.isnan(out[f, j, 0]):
+                moved = out[f, j] - last[j]
+                velocity[j] = moved if np.isfinite(moved).all() else 0.0
+                last[j] = out[f, j]
+            else:
+                velocity[j] = 0.0
+    return out, flipped
+
+
+@FEW
+@given(seed=st.integers(0, 2 ** 31), swaps_at=st.lists(st.integers(1, 39), max_size=4),
+       holes=st.lists(st.tuples(st.integers(0, 39), st.integers(0, 11)), max_size=6))
+def test_the_fast_pass_decides_exactly_as_the_plain_rule(seed, swaps_at, holes):
+    rng = np.random.default_rng(seed)
+    pixels = walk(40) + rng.normal(0, 2.0, (40, 12, 2))
+    for f in swaps_at:
+        names = [("knee", "foot"), ("elbow", "hand"), ("shoulder", "elbow", "hand", "hip", "knee", "foot")][f % 3]
+        pixels = exchange(pixels, slice(f, min(40, f + 1 + f % 5)), names)
+    for f, j in holes:
+        pixels[f, j] = np.nan
+    order, found = swaps.fix_swaps(HUMAN, pixels)
+    expected, flipped = _reference(HUMAN, pixels)
+    fixed = np.take_along_axis(pixels, order[..., None], 1)
+    np.testing.assert_array_equal(np.isnan(fixed), np.isnan(expected))
+    np.testing.assert_allclose(np.nan_to_num(fixed), np.nan_to_num(expected))
+    assert [s.f for s in found] == [f for f, _ in flipped]
