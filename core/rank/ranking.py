@@ -326,8 +326,9 @@ def marginals(model: Model, plane: np.ndarray, s: np.ndarray) -> np.ndarray:
     from :func:`factor_tables`.
 
     With a learned prior the scores are the network's negative log-likelihoods
-    plus the weighted hand-made terms, so these are calibrated probabilities
-    (``python3 -m bench priorbench`` measures how well).  With the hand-made
+    plus the weighted hand-made terms, so these are probabilities (about right
+    on the corpus's people, over-confident on others: ``python3 -m bench
+    priorbench`` measures it).  With the hand-made
     prior alone they only say how strongly its terms separate the two choices.
     A segment no term or network reads gets 0.5.
     """

@@ -40,9 +40,12 @@ SWAP_POLICIES = ("fix", "flag", "off")
 SCALE_POLICIES = ("min", "constant", "smoothed")
 #: A segment whose ``|dz|`` is below this fraction of its length barely changes when flipped.
 FLIP_MATTERS = ranking.MATTERS
-#: A frame is flagged "uncertain" when a segment that matters was chosen with less confidence than this
-#: (the frame's own photo alone; continuity often settles it, so these are the frames to check first).
+#: The sidebar's "check first" for a frame: a segment that matters chosen with less confidence than
+#: this by the frame's own photo (:data:`core.rank.ranking.UNCERTAIN`, as for a single photo) ...
 UNCERTAIN = ranking.UNCERTAIN
+#: ... and a frame is *flagged* "uncertain" when such a segment's chosen end is even less likely than
+#: this on its photo alone: the series chose it against the photo's own evidence (continuity won).
+AGAINST_PHOTO = 0.5
 _FORBIDDEN = np.inf
 _CHUNK = 512  # frames per vectorized block
 
@@ -415,8 +418,9 @@ def _flags(model: Model, frames: np.ndarray, matters: np.ndarray, near: np.ndarr
            inferred: np.ndarray, fixed: np.ndarray, confidence: np.ndarray | None,
            drop: float, sure: np.ndarray, doubt: np.ndarray) -> list[Flag]:
     out: list[Flag] = []
-    for f in np.flatnonzero(doubt.any(-1)):
-        names = [f"{model.tree[k].name} ({sure[f, k]:.0%})" for k in np.flatnonzero(doubt[f])]
+    against = doubt & (sure < AGAINST_PHOTO)
+    for f in np.flatnonzero(against.any(-1)):
+        names = [f"{model.tree[k].name} ({sure[f, k]:.0%} on this photo alone)" for k in np.flatnonzero(against[f])]
         out.append(Flag(int(frames[f]), "uncertain", "near ends to check: " + ", ".join(names)))
     flipped = (near[1:] != near[:-1]) & matters[1:] & matters[:-1]
     for f, k in zip(*np.nonzero(flipped)):

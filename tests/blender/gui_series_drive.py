@@ -91,6 +91,12 @@ end = ask({"cmd": "record", "step": "end", "differs": {"frame": start + 3}, "wai
 xdo("key", "Left")
 ask({"cmd": "record", "step": "left", "frame": end - 1, "wait": 30})
 screenshot("series-5-scrub.png")
+# Back to the first frame, then 20 frames on (each key press moves one frame, in order): frame 21,
+# where the walk's left elbow was not detected, so its marker must hide.
+xdo("key", "shift+Left")
+ask({"cmd": "record", "step": "home", "frame": 1, "wait": 30})
+xdo("key", "--repeat", "20", "--delay", "60", "Right")
+ask({"cmd": "record", "step": "hidden", "frame": 21, "wait": 30})
 
 # 5. Go to Flagged Frame with the first flag selected; then a click on the last flag shown (near
 #    the bottom of the list's rows) and Go to Flagged Frame again.

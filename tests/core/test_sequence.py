@@ -175,11 +175,14 @@ def test_frames_with_an_uncertain_clear_near_end_are_flagged_and_none_else():
     sure = result.near_confidence
     assert sure.shape == (24, len(HUMAN.tree)) and ((sure >= 0) & (sure <= 1)).all()
     ratio = solver.depth_magnitudes(HUMAN, solver.image_plane(HUMAN, result.pixels), result.s) / HUMAN.lengths
-    expect = {int(result.frames[f]) for f in np.flatnonzero(((sure < 0.8) & (ratio > 0.2)).any(-1))}
+    check = (sure < 0.8) & (ratio > 0.2)
+    np.testing.assert_array_equal(result.check_first, check)
+    # flagged: a clear near end the series chose against its photo's own evidence
+    expect = {int(result.frames[f]) for f in np.flatnonzero((check & (sure < 0.5)).any(-1))}
     flagged = {f.frame for f in result.flags if f.kind == "uncertain"}
-    assert flagged == expect
+    assert flagged == expect and flagged
     # a near end the user sets by hand is never "uncertain": it is theirs
-    f, k = next(iter(np.argwhere((sure < 0.8) & (ratio > 0.2))), (None, None))
+    f, k = next(iter(np.argwhere(check & (sure < 0.5))), (None, None))
     if f is not None:
         seg = HUMAN.tree[int(k)]
         fixed = series.reconstruct_series(HUMAN, pixels, s=3.3,

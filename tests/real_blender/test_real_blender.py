@@ -587,10 +587,11 @@ def test_real_blender_series_ui(runner, built_zip, request):
     assert jumped["waited"] and jumped["operator"]["idname"] == "photo_pose.jump_to_flag"
     assert jumped["frame"] == flags[selected["flag_index"]][0] != flags[0][0], (jumped["frame"], flags)
     _check_frame(jumped, "jumped")
+    # Shift+Left, then Right 20 times: frame 21, where the left elbow was not detected: its marker hid
     hidden = [frame for frame in range(1, 49) if None in _walk_keypoints(frame).values()]
-    visited = [steps[name]["frame"] for name in ("setup", "right_1", "right_2", "right_3", "end", "left",
-                                                 "jumped_first", "jumped")]
-    assert any(frame in hidden for frame in visited), (hidden, visited)   # an undetected joint's marker hid
+    assert steps["home"]["waited"] and steps["home"]["frame"] == 1
+    assert steps["hidden"]["waited"] and steps["hidden"]["frame"] == 21 and 21 in hidden, hidden
+    _check_frame(steps["hidden"], "hidden")
 
     # 6. The BVH button clicked: Blender's file browser, a name typed, Export: the file, 48 frames.
     browser = report["file_browser"][0]
