@@ -109,14 +109,18 @@ def _reconstruct(args: argparse.Namespace) -> dict[str, Any]:
     return out
 
 
+#: The most near-end combinations ``--alternatives`` lists.
+MAX_ALTERNATIVES = 1000
+
+
 def _alternatives(model: Any, result: Any, points: np.ndarray, aspect: float, top: int) -> list[dict[str, Any]]:
     """The ``top`` most plausible near-end combinations of the (completed) frame, with the prior's
     penalty and probability; with a focal length, ranked in the orthographic approximation."""
     from .rank import ranking
     from .solve import solver
 
-    if top < 1:
-        raise InputError(f"--alternatives must be a whole number >= 1, got {top}")
+    if not 1 <= top <= MAX_ALTERNATIVES:
+        raise InputError(f"--alternatives must be a whole number from 1 to {MAX_ALTERNATIVES}, got {top}")
     if result.focal is None:
         s = result.s[:1]
         plane = solver.image_plane(model, solver.reproject(model, result.joints[:1], s, aspect), aspect)

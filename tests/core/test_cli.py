@@ -175,5 +175,6 @@ def test_reconstruct_lists_ranked_alternatives_with_probabilities(tmp_path):
     assert set(doc["confidence"]) == {seg.name for seg in model.tree}
     bad = run("reconstruct", str(path), "--alternatives", "0")
     assert bad.returncode == 0 and "alternatives" not in json.loads(bad.stdout)
-    worse = run("reconstruct", str(path), "--alternatives", "-2")
-    assert worse.returncode == 2 and "--alternatives" in worse.stderr and not worse.stdout
+    for bad_count in ("-2", "1001"):
+        worse = run("reconstruct", str(path), "--alternatives", bad_count)
+        assert worse.returncode == 2 and "--alternatives" in worse.stderr and not worse.stdout
