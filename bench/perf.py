@@ -12,6 +12,8 @@ from core.series import sequence
 from core.solve import solver
 from core.solve.constraints import Constraint, search
 
+from . import priorbench
+
 
 def loop_solve(model: Model, pixels: np.ndarray, s: np.ndarray, near: np.ndarray,
                aspect: float = 1.0) -> np.ndarray:
@@ -40,14 +42,6 @@ def _drain(steps):
             next(steps)
         except StopIteration as stop:
             return stop.value
-
-
-def _hand_made(model: Model) -> Model:
-    """``model`` ranked as the presets were before the learned prior: hand-made terms and the view term."""
-    data = model.to_dict()
-    data["prior"].pop("learned", None)
-    data["prior"]["view"] = {"lower_end_farther": 0.02}
-    return Model.from_dict(dict(data, name=f"{model.name}_hand_made"), source="bench")
 
 
 def _random_frames(model, frames: int, rng: np.random.Generator) -> np.ndarray:
@@ -102,7 +96,7 @@ def run(frames: int = 10_000, seed: int = 0) -> str:
               f"{t_cont:.3f} s with the continuity term"]
 
     # a 10,000-frame series' near ends (prior and continuity), the learned prior beside the hand-made one
-    hand_made = _hand_made(model)
+    hand_made = priorbench.hand_made(model)
     numbers = np.arange(frames)
     plane_all = solver.image_plane(model, pixels)
     s_all = solver.s_min(model, plane_all)[0]

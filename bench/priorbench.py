@@ -52,6 +52,8 @@ from core.solve import solver
 
 from . import evaluate
 from . import train_prior as tp
+from .bvh import read_bvh
+from .nearends import JOINT_MAP
 
 from .train_prior import BANDS, STEP, band_views, series_accuracy, truth_of
 
@@ -121,12 +123,13 @@ def measure(model: Model, network: learned.Network | None, bodies: np.ndarray, c
     return out
 
 
-def hand_made() -> Model:
-    """``taylor_human`` as it was before the learned prior: the hand-made terms and the view term."""
-    data = load_model("taylor_human").to_dict()
+def hand_made(model: Model | None = None) -> Model:
+    """``model`` (default ``taylor_human``) ranked as the presets were before the learned prior:
+    the hand-made terms and the view term."""
+    data = (model or load_model("taylor_human")).to_dict()
     data["prior"].pop("learned", None)
     data["prior"]["view"] = {"lower_end_farther": 0.02}
-    return Model.from_dict(data, source="priorbench")
+    return Model.from_dict(dict(data, name=f"{data['name']}_hand_made"), source="bench")
 
 
 def run_baseline(corpus_path: str, seed: int = 0) -> dict[str, Any]:
@@ -197,15 +200,10 @@ def run(corpus_path: str, seed: int = 0, epochs: int = tp.EPOCHS, subjects: Sequ
 
 def run_bvh(bvh_path: str, seed: int = 0) -> dict[str, Any]:
     """The shipped network on a BVH clip of a subject outside the corpus."""
-    from .bvh import read_bvh
     motion = read_bvh(bvh_path)
-    names = {"left_shoulder": "LeftShoulder", "left_elbow": "LeftElbow", "left_hand": "LeftWrist",
-             "right_shoulder": "RightShoulder", "right_elbow": "RightElbow", "right_hand": "RightWrist",
-             "left_hip": "LeftHip", "left_knee": "LeftKnee", "left_foot": "LeftAnkle",
-             "right_hip": "RightHip", "right_knee": "RightKnee", "right_foot": "RightAnkle"}
     bodies = np.empty((motion.frames, 14, 3))
     for j, name in enumerate(learned.CANONICAL_JOINTS[:12]):
-        bodies[:, j] = motion.positions[:, motion.index(names[name])]
+        bodies[:, j] = motion.positions[:, motion.index(JOINT_MAP[name])]
     bodies[:, 12] = 0.5 * (bodies[:, 0] + bodies[:, 3])
     bodies[:, 13] = 0.5 * (bodies[:, 6] + bodies[:, 9])
     bodies = bodies[::4]   # 120 Hz -> 30 Hz

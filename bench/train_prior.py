@@ -42,6 +42,8 @@ from core.rank import learned, ranking
 from core.series import sequence
 from core.solve import solver
 
+from .nearends import look_at
+
 #: canonical joint <- corpus joint
 CORPUS_JOINTS = {
     "left_shoulder": "left_shoulder", "left_elbow": "left_elbow", "left_hand": "left_wrist",
@@ -180,15 +182,6 @@ def jitter(bodies: np.ndarray, rng: np.random.Generator, sigma_deg: float) -> np
         idx = [j(m) for m in moved]
         out[:, idx] = centre + np.einsum("nij,nkj->nki", turn, out[:, idx] - centre)
     return out
-
-
-def look_at(eye: np.ndarray, target: np.ndarray) -> np.ndarray:
-    """World-to-camera rotations ``(N, 3, 3)`` (rows: x right, y up, z toward the viewer)."""
-    z = eye - target
-    z /= np.linalg.norm(z, axis=-1, keepdims=True)
-    x = np.cross(np.array([0.0, 1.0, 0.0]), z)
-    x /= np.linalg.norm(x, axis=-1, keepdims=True)
-    return np.stack([x, np.cross(z, x), z], axis=1)
 
 
 def views(bodies: np.ndarray, rng: np.random.Generator, elevation_deg: tuple[float, float] = ELEVATION_DEG,
