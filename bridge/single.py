@@ -57,10 +57,11 @@ def scale_bounds(fig: Any) -> tuple[Model, np.ndarray, float, str]:
     return model, pixels, low, model.tree[int(limiting[0])].name
 
 
-def _solve(fig: Any) -> tuple[Reconstruction, float, str]:
+def _solve(fig: Any, with_confidence: bool = False) -> tuple[Reconstruction, float, str]:
     model, pixels, low, limiting = scale_bounds(fig)
     s = max(fig.s, low)
-    return reconstruct(model, pixels, s=s, near=near_flags(fig, model)), low, limiting
+    result = reconstruct(model, pixels, s=s, near=near_flags(fig, model), with_confidence=with_confidence)
+    return result, low, limiting
 
 
 def solve(fig: Any) -> Reconstruction:
@@ -78,7 +79,7 @@ def auto_near(fig: Any) -> tuple[np.ndarray, float]:
     """The most plausible near ends at the current ``s`` (the full ranking's top)."""
     model, pixels, low, _ = scale_bounds(fig)
     s = max(fig.s, low)
-    result = reconstruct(model, pixels, s=s, near="auto")
+    result = reconstruct(model, pixels, s=s, near="auto", with_confidence=False)   # repose shows it
     return result.near[0], float(result.scores[0]) if result.scores is not None else 0.0
 
 
@@ -147,13 +148,12 @@ def apply_scale(fig: Any, model: Model, s: float) -> None:
 
 def repose(fig: Any) -> Reconstruction:
     """Solve and write everything that follows from it: photo size, camera, rig pose."""
-    result, low, limiting = _solve(fig)
+    result, low, limiting = _solve(fig, with_confidence=True)   # the near-end list shows it
     model = result.model
     s = float(result.s[0])
     figure.set_bounds(fig, low, limiting)
-    if result.confidence is not None:
-        figure.set_near_confidence(fig, {seg.name: float(c) for seg, c in zip(model.tree, result.confidence[0])},
-                                   result.uncertain(0))
+    figure.set_near_confidence(fig, {seg.name: float(c) for seg, c in zip(model.tree, result.confidence[0])},
+                               result.uncertain(0))
     apply_scale(fig, model, s)
     rig = fig.rig
     if rig is not None and rig.name in fig.id_data.objects:
@@ -210,8 +210,8 @@ def ghost_lines(fig: Any) -> list[tuple[Any, Any]]:
     flipped[fig.segment_index] = ~flipped[fig.segment_index]
     photo = photo_of(fig)
     root_depth = depth(photo, model, s)
-    now = reconstruct(model, pixels, s=s, near=near).joints[0]
-    alt = reconstruct(model, pixels, s=s, near=flipped).joints[0]
+    now = reconstruct(model, pixels, s=s, near=near, with_confidence=False).joints[0]
+    alt = reconstruct(model, pixels, s=s, near=flipped, with_confidence=False).joints[0]
     moved = np.linalg.norm(alt - now, axis=-1) > 1e-9 * model.figure_height
     world = rig_io.targets_from_reconstruction(photo, model, alt, s, root_depth)
     return [(world[seg.a], world[seg.b]) for seg in model.segments

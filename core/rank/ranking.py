@@ -332,7 +332,19 @@ def marginals(model: Model, plane: np.ndarray, s: np.ndarray) -> np.ndarray:
     prior alone they only say how strongly its terms separate the two choices.
     A segment no term or network reads gets 0.5.
     """
-    return factor_marginals(factor_tables(model, plane, np.asarray(s, float)), len(model.tree))
+    s = np.asarray(s, float)
+    if len(model.tree) > RANK_ENUMERATED:
+        return factor_marginals(factor_tables(model, plane, s), len(model.tree))
+    # Small models: one scoring pass over every combination (what rank() does) costs less than the tables.
+    rows = combinations(len(model.tree))
+    out = np.empty((plane.shape[0], len(model.tree)))
+    chunk = max(1, _CHUNK_CELLS // (len(rows) * 8))
+    for start in range(0, plane.shape[0], chunk):
+        stop = min(plane.shape[0], start + chunk)
+        values = scores(model, plane[start:stop], s[start:stop], rows)
+        weight = np.exp(-(values - values.min(-1, keepdims=True)))
+        out[start:stop] = (weight @ rows) / weight.sum(-1, keepdims=True)
+    return out
 
 
 def factor_marginals(f: Factors, segments: int) -> np.ndarray:

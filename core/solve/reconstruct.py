@@ -117,7 +117,7 @@ def scale_from_parallel(model: Model, plane: np.ndarray, segment: str) -> np.nda
 def reconstruct(model: Model, points: np.ndarray | Sequence, s: Any = "min",
                 near: Any = "auto", aspect: float = 1.0, clamp: bool = False,
                 focal: float | None = None, principal: Sequence[float] | None = None,
-                infer: bool = True) -> Reconstruction:
+                infer: bool = True, with_confidence: bool = True) -> Reconstruction:
     """Reconstruct frames of keypoints ``(F, n, 2)`` (pixels, top-left origin, v down).
 
     * ``s``: ``"min"`` (per-frame ``s_min``), a number or per-frame array,
@@ -127,6 +127,8 @@ def reconstruct(model: Model, points: np.ndarray | Sequence, s: Any = "min",
     * ``focal``: the focal length in pixels for the exact perspective solver
       (principal point default: the keypoints' bounding-box centre).
     * ``infer``: infer missing (NaN) joints; otherwise they are errors.
+    * ``with_confidence``: also each chosen near end's probability (a full ranking's work;
+      callers that only need the joints, such as a viewport overlay, leave it out).
     """
     pixels = solver.as_points(model, points, allow_missing=infer)
     frames = len(pixels)
@@ -149,11 +151,12 @@ def reconstruct(model: Model, points: np.ndarray | Sequence, s: Any = "min",
     scores = None
 
     if focal is not None:
-        return _perspective(model, pixels, plane, s, scale, near_b, auto, aspect, clamp, focal, principal)
+        return _perspective(model, pixels, plane, s, scale, near_b, auto, aspect, clamp, focal, principal,
+                            with_confidence)
     scale, low, limiting = solver.check_scale(model, plane, scale, clamp=clamp)
 
     complete = ~np.isnan(pixels).any(axis=(1, 2))
-    confidence = np.empty((frames, len(model.tree)))
+    confidence = np.empty((frames, len(model.tree))) if with_confidence else None
     joints = np.empty((frames, len(model.joints), 3))
     inferred = np.zeros((frames, len(model.joints)), dtype=bool)
     if complete.any():
@@ -164,7 +167,8 @@ def reconstruct(model: Model, points: np.ndarray | Sequence, s: Any = "min",
             scores = np.full(frames, np.nan)
             scores[idx] = best_scores
         joints[idx] = solver.solve(model, plane[idx], scale[idx], near_b[idx])
-        confidence[idx] = ranking.confidence(model, plane[idx], scale[idx], near_b[idx])
+        if confidence is not None:
+            confidence[idx] = ranking.confidence(model, plane[idx], scale[idx], near_b[idx])
     for f in np.flatnonzero(~complete):
         if auto:  # rank the near ends with the inferred joints fixed in the image, then infer again
             pose, near_f, inferred[f], score = occlusion.infer_ranked(model, pixels[f], scale[f], near_b[f], aspect, f)
@@ -174,14 +178,15 @@ def reconstruct(model: Model, points: np.ndarray | Sequence, s: Any = "min",
         else:
             pose, near_f, inferred[f] = occlusion.infer_frame(model, pixels[f], scale[f], near_b[f], aspect, f)
         joints[f], near_b[f] = pose, near_f
-        seen = solver.image_plane(model, solver.reproject(model, pose[None], scale[f], aspect), aspect)
-        confidence[f] = ranking.confidence(model, seen, scale[f:f + 1], near_f[None])[0]
+        if confidence is not None:
+            seen = solver.image_plane(model, solver.reproject(model, pose[None], scale[f], aspect), aspect)
+            confidence[f] = ranking.confidence(model, seen, scale[f:f + 1], near_f[None])[0]
     return Reconstruction(model, joints, scale, low, limiting, near_b, inferred, scores, confidence=confidence)
 
 
 def _perspective(model: Model, pixels: np.ndarray, plane: np.ndarray, s: Any, scale: Any,
                  near_b: np.ndarray, auto: bool, aspect: float, clamp: bool, focal: float,
-                 principal: Sequence[float] | None) -> Reconstruction:
+                 principal: Sequence[float] | None, with_confidence: bool) -> Reconstruction:
     """The perspective branch of :func:`reconstruct`: ``s`` is ``focal / anchor depth`` and
     is checked against the perspective ``s_min``, not the orthographic one."""
     frames = len(pixels)
@@ -201,7 +206,8 @@ def _perspective(model: Model, pixels: np.ndarray, plane: np.ndarray, s: Any, sc
         scale = np.where(feasible, scale, low)
     camera, _ = perspective.solve(model, pixels, focal, centre, scale, near_b, aspect)
     joints = perspective.camera_to_model(model, camera)
-    confidence = ranking.confidence(model, plane, ortho_low, near_b)  # in the orthographic approximation
+    confidence = (ranking.confidence(model, plane, ortho_low, near_b)   # in the orthographic approximation
+                  if with_confidence else None)
     return Reconstruction(model, joints, scale, low, limiting, near_b,
                           np.zeros((frames, len(model.joints)), bool), scores, float(focal), confidence)
 
