@@ -192,23 +192,32 @@ def views(bodies: np.ndarray, rng: np.random.Generator, elevation_deg: tuple[flo
     pelvis = bodies[:, learned.JOINT["hip_center"]]
     yaw = rng.uniform(0, 2 * np.pi, n)
     elevation = rng.uniform(*elevation_deg, n)
-    el = np.radians(elevation)
-    direction = np.stack([np.cos(el) * np.sin(yaw), np.sin(el), np.cos(el) * np.cos(yaw)], -1)
     distance = rng.uniform(*distance_m, n)
     target = pelvis + rng.normal(0, jitter_m, (n, 3))
-    eye = target + distance[:, None] * direction
+    eye = target + distance[:, None] * _direction(yaw, np.radians(elevation))
     rot = look_at(eye, target)
     camera = np.einsum("nij,nkj->nki", rot, bodies - eye[:, None])
     flip = rng.random(n) < mirror
     camera[flip] = camera[flip][:, learned.MIRROR_JOINTS] * np.array([-1.0, 1.0, 1.0])
-    figure = rng.uniform(*FIGURE_PX, n)
-    focal = figure * distance / 1.7
-    depth = -camera[..., 2]
-    plane = focal[:, None, None] * camera[..., :2] / depth[..., None]
-    plane[:, :12] += rng.uniform(-noise_px, noise_px, (n, 12, 2))
+    focal = rng.uniform(*FIGURE_PX, n) * distance / 1.7
+    return _photograph(camera, focal, rng, noise_px, elevation)
+
+
+def _direction(yaw: np.ndarray, elevation: np.ndarray) -> np.ndarray:
+    """Unit vectors ``(..., 3)`` from the target toward a camera at ``yaw`` and ``elevation`` (radians)."""
+    return np.stack([np.cos(elevation) * np.sin(yaw), np.sin(elevation), np.cos(elevation) * np.cos(yaw)], -1)
+
+
+def _photograph(camera: np.ndarray, focal: np.ndarray | float, rng: np.random.Generator, noise_px: float,
+                elevation_deg: np.ndarray) -> Views:
+    """Camera-frame bodies ``(N, 14, 3)`` through a perspective camera of ``focal`` px, with uniform
+    pixel noise on the 12 points: the :class:`Views`."""
+    focal = np.broadcast_to(np.asarray(focal, float), (len(camera),))
+    plane = focal[:, None, None] * camera[..., :2] / -camera[..., 2:3]
+    plane[:, :12] += rng.uniform(-noise_px, noise_px, (len(camera), 12, 2))
     plane = learned.canonical_plane(plane[:, :12])
     truth = camera - camera[:, learned.JOINT["hip_center"]][:, None]
-    return Views(plane, truth, elevation)
+    return Views(plane, truth, elevation_deg)
 
 
 class MLP:
@@ -334,18 +343,12 @@ def series_accuracy(model: Model, clips: list[np.ndarray], rng: np.random.Genera
 
 def fixed_camera_views(bodies: np.ndarray, rng: np.random.Generator, band: tuple[float, float]) -> Views:
     """One camera for a whole clip: aimed at the clip's mean pelvis, random yaw, elevation in ``band``."""
-    pelvis = bodies[:, learned.CANONICAL_JOINTS.index("hip_center")].mean(0)
+    pelvis = bodies[:, learned.JOINT["hip_center"]].mean(0)
     yaw, el = rng.uniform(0, 2 * np.pi), np.radians(rng.uniform(*band))
-    direction = np.array([np.cos(el) * np.sin(yaw), np.sin(el), np.cos(el) * np.cos(yaw)])
-    eye = pelvis + DISTANCE * direction
+    eye = pelvis + DISTANCE * _direction(yaw, el)
     rot = look_at(eye[None], pelvis[None])[0]
     camera = (bodies - eye) @ rot.T
-    focal = 400.0 * DISTANCE / 1.7
-    plane = focal * camera[..., :2] / -camera[..., 2:3]
-    plane[:, :12] += rng.uniform(-NOISE_PX, NOISE_PX, (len(bodies), 12, 2))
-    plane = learned.canonical_plane(plane[:, :12])
-    truth = camera - camera[:, learned.CANONICAL_JOINTS.index("hip_center")][:, None]
-    return Views(plane, truth, np.full(len(bodies), np.degrees(el)))
+    return _photograph(camera, 400.0 * DISTANCE / 1.7, rng, NOISE_PX, np.full(len(bodies), np.degrees(el)))
 
 
 def band_views(bodies: np.ndarray, rng: np.random.Generator, band: tuple[float, float]) -> Views:
