@@ -42,9 +42,9 @@ def _parser() -> argparse.ArgumentParser:
                        "(default: generate one)")
     batch.add_argument("--map", default=None, metavar="FILE|auto",
                        help="bone map preset (JSON, saved from the panel) for --rig, or 'auto' to detect it "
-                       "from the bone names; the model's lengths are read from the rig")
-    batch.add_argument("--preset-lengths", action="store_true",
-                       help="with --map: keep the model's own length table instead of the rig's proportions")
+                       "from the bone names (parts it cannot map are warned about and left at rest, as long "
+                       "as the limbs map); the reconstruction keeps the model's human proportions, the "
+                       "rig is posed by direction and its size read from its bones")
     batch.add_argument("--height", type=float, default=1.75, help="real height of a generated rig, metres")
     batch.add_argument("--fps", type=int, default=None, help="scene frame rate (default: keep the scene's)")
     batch.add_argument("--frame-start", type=int, default=1, help="scene frame of the first keypoint frame")
@@ -133,9 +133,10 @@ def batch(args: argparse.Namespace, progress: Callable[[str, int, int], None]) -
     model = loaded.model
     bone_map = None
     height = args.height
+    map_warnings: list[str] = []
     if rig is not None and args.map is not None:
-        bone_map, model, height = _mapped(rig, model, args.map, args.preset_lengths, args.height)
-    elif rig is not None:
+        bone_map, height, map_warnings = _mapped(rig, model, args.map)
+    elif rig is not None and not rig_io.is_humanoid(rig):
         rig_io.check_rig(rig, model)
     progress("read", len(loaded), len(loaded))
     scale = parse_scale(args.scale, "--scale", ("min", "constant", "smoothed"))
@@ -165,29 +166,32 @@ def batch(args: argparse.Namespace, progress: Callable[[str, int, int], None]) -
             "flagged_frames": len(result.flagged_frames()),
             "uncertain_frames": len({f.frame for f in result.flags if f.kind == "uncertain"}),
             "skipped": [str(f) for f in result.skipped],
-            "warnings": list(loaded.warnings) + rig_warnings, "seconds": time.perf_counter() - start, "written": written,
+            "warnings": list(loaded.warnings) + map_warnings + rig_warnings, "seconds": time.perf_counter() - start, "written": written,
             "format": loaded.format}
 
 
-def _mapped(rig, model, source: str, preset_lengths: bool, height: float):
-    """``(bone map, model with the rig's lengths, the rig's height)`` for ``--map FILE|auto``."""
+def _mapped(rig, model, source: str):
+    """``(bone map, the rig's height for the model, warnings)`` for ``--map FILE|auto``.  Auto
+    goes on when the limbs map, warning about the parts it could not map."""
     from .bridge import bonemap as bonemap_io
     from .core.rigging import bonemap
 
     if rig.type != "ARMATURE":
         raise InputError(f"--rig {rig.name}: not an armature")
+    warnings = []
     if source == "auto":
         found = bonemap_io.detect(rig, model)
+        if not found.limbs_mapped(model):
+            raise InputError(f"--map auto: {found.message()}; the limbs must map: save a map from the panel "
+                             f"and pass --map FILE")
         if found.unmapped:
-            raise InputError(f"--map auto: {found.message()}; save a map from the panel and pass --map FILE")
+            warnings.append(f"--map auto on '{rig.name}': no bone found for {', '.join(found.unmapped)}; "
+                            f"those bones stay at rest")
         bone_map = found.map
     else:
         bone_map = bonemap.load(source, model)
     bone_map.check_bones([b.name for b in rig.data.bones], rig.name)
-    if preset_lengths:
-        return bone_map, model, height
-    lengths, rig_height = bonemap_io.rig_lengths(rig, model, bone_map)
-    return bone_map, model.with_lengths(lengths), rig_height
+    return bone_map, bonemap_io.rig_height(rig, model, bone_map), warnings
 
 
 def main(argv: Sequence[str] | None = None, progress: Callable[[str, int, int], None] | None = None) -> int:

@@ -53,22 +53,20 @@ def _on_map_root(self, context):
     self.status = single.safe_repose(self)
 
 
-def _on_lengths_source(self, context):
-    try:
-        single.apply_lengths(self)
-    except PhotoPoseError as exc:
-        self.status = str(exc)
-        return
-    self.status = single.safe_repose(self)
+def _is_armature(self, obj):
+    return obj.type == "ARMATURE"
 
 
 class PHOTOPOSE_PG_bone(bpy.types.PropertyGroup):
-    """One row of a bone map: the bone that follows a model segment (empty: none)."""
+    """One row of a bone map: the bone that follows a model segment or body part (empty: none)."""
 
-    segment: StringProperty(name="Segment", description="Model segment")
+    segment: StringProperty(name="Part", description="Model segment, or body part (head, clavicle, hand, foot, toes)")
     bone: StringProperty(name="Bone", update=_on_bone,
-                         description="Bone of the rig that points along this segment (empty: no bone; a girdle "
+                         description="Bone of the rig that follows this segment or part (empty: no bone; a girdle "
                          "then only twists its neighbours)")
+    chain: StringProperty(name="Chain", update=_on_bone,
+                          description="Further bones sharing the turn of a spine or of a neck and head, each a child "
+                          "of the one before, separated by commas (empty: the one bone)")
 
 
 _KINDS = [("closure", "Closure", "Two joints coincide, or are 'value' apart"),
@@ -156,22 +154,22 @@ class PHOTOPOSE_PG_figure(bpy.types.PropertyGroup):
     custom_model: StringProperty(name="Custom model", description="The loaded JSON model (kept in the .blend)")
     photo: PointerProperty(name="Photo", type=bpy.types.Object, description="Reference photo (image empty)")
     camera: PointerProperty(name="Camera", type=bpy.types.Object, description="Camera matching the photo")
-    rig: PointerProperty(name="Rig", type=bpy.types.Object, description="Armature posed from the photo")
+    rig: PointerProperty(name="Rig", type=bpy.types.Object, poll=_is_armature,
+                         description="Armature posed from the photo (the generated rig, or your character: "
+                         "then Auto-Map its bones)")
     bone_map: CollectionProperty(type=PHOTOPOSE_PG_bone)
     map_root: StringProperty(name="Root Bone", update=_on_map_root,
                              description="Bone outside the segments that follows the pelvis (turned by the spine "
                              "and the pelvic line, moved with the hip centre); empty: the first mapped bone")
     map_family: StringProperty(name="Rig Family", description="Where the bone map came from")
-    lengths_from_rig: BoolProperty(name="Lengths from Rig", default=True, update=_on_lengths_source,
-                                   description="Read the model's relative lengths from the mapped rig's bones "
-                                   "(off: the preset's table)")
     segments: CollectionProperty(type=PHOTOPOSE_PG_segment)
     segment_index: IntProperty(name="Segment")
     s: FloatProperty(name="Scale s", description="Image scale in pixels per model unit (Taylor's s); "
                      "the pose re-solves live while dragging", get=_get_s, set=_set_s, update=_on_s,
                      min=0.0, soft_min=0.0, precision=4)
     height: FloatProperty(name="Height", default=1.75, min=0.01, soft_max=5.0, unit="LENGTH",
-                          description="Real height of the figure for the generated rig")
+                          description="Real height of the figure: the generated rig is made this tall; a mapped "
+                          "character's own height (Auto-Map reads it), which the photo is scaled to")
     status: StringProperty(name="Status", description="Last message of a live update")
     constraints: CollectionProperty(type=PHOTOPOSE_PG_constraint)
     constraint_index: IntProperty(name="Constraint")

@@ -77,6 +77,7 @@ def targets(model: Model, result: Series, stage: Stage) -> np.ndarray:
 def chain_of(rig: bpy.types.Object, model: Model, bone_map: Any = None) -> posing.Chain:
     """The :class:`core.posing.Chain` of a generated rig of ``model``, or of any armature
     driven through ``bone_map`` (a :class:`core.bonemap.BoneMap`)."""
+    bone_map = bone_map if bone_map is not None else rig_io.own_map(rig, model)
     if bone_map is not None:
         return bonemap_io.chain(rig, model, bone_map)
     rig_io.check_rig(rig, model)
@@ -101,6 +102,7 @@ def bake_steps(rig: bpy.types.Object, model: Model, frames: np.ndarray, world: n
     """
     if smooth:
         world = smoothing.gaussian(world, frames, smooth)
+    bone_map = bone_map if bone_map is not None else rig_io.own_map(rig, model)
     chain = chain_of(rig, model, bone_map)
     if bone_map is not None:
         bonemap_io.use_fk(rig, bone_map)  # a Rigify rig's limbs follow the FK controls keyed here

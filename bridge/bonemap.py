@@ -1,8 +1,11 @@
 # SPDX-License-Identifier: GPL-3.0-or-later
 """Driving any armature through a bone map: the figure's map <-> core.bonemap, chains, posing.
 
-The map lives on the figure (``fig.bone_map``: one item per model tree segment,
-``bone`` empty when unmapped; ``fig.map_root``: the root bone, empty for none).
+The map lives on the figure (``fig.bone_map``: one item per part of the model, its segments
+then the human parts of :mod:`core.rigging.body`; ``bone`` empty when unmapped, ``chain`` the
+further bones of a spine or neck chain, comma-separated; ``fig.map_root``: the root bone, empty
+for none).  A generated humanoid rig without a map on the figure is driven through its own map
+(:func:`driving_map`).
 Rest data come from ``bone.matrix_local`` (roll included), parents and
 ``use_connect``; poses are written as ``rotation_quaternion``/``location``,
 computed in one parent-first pass by :func:`core.posing.solve` (no per-bone
@@ -18,10 +21,14 @@ from typing import Any
 import bpy
 import numpy as np
 
-from ..core.rigging import bonemap, posing
-from ..core.errors import InputError
+from ..core.rigging import body, bonemap, posing
+from ..core.errors import InputError, PhotoPoseError
+from .figure import base_model
 from ..core.model import Model
+from . import rig as rig_io
 
+#: Parts several bones may follow (the panel offers a chain field for them).
+CHAIN_PARTS = body.CHAINS
 #: A mapped bone whose evaluated direction is further than this from the solve is reported.
 FIGHT_DEG = 0.01
 
@@ -34,20 +41,46 @@ def map_of(fig: Any, model: Model) -> bonemap.BoneMap | None:
     """The figure's map as a validated :class:`core.bonemap.BoneMap`, or None without one."""
     if not has_map(fig):
         return None
-    data: dict[str, Any] = {"model": model.name, "family": fig.map_family or "custom",
-                            "bones": {item.segment: item.bone for item in fig.bone_map if item.bone}}
+    bones: dict[str, Any] = {}
+    for item in fig.bone_map:
+        if item.bone:
+            more = [b.strip() for b in item.chain.split(",") if b.strip()]
+            bones[item.segment] = [item.bone, *more] if more else item.bone
+    data: dict[str, Any] = {"model": model.name, "family": fig.map_family or "custom", "bones": bones}
     if fig.map_root:
         data["root"] = {"bone": fig.map_root}
     return bonemap.BoneMap.from_dict(data, model, source="the figure's bone map")
 
 
+def driving_map(fig: Any, rig: Any, model: Model) -> bonemap.BoneMap | None:
+    """The map ``rig`` is driven through: the figure's, else a generated humanoid's own; None for
+    a generated per-segment rig (posed bone by bone)."""
+    found = map_of(fig, model) if fig is not None else None
+    return found if found is not None else rig_io.own_map(rig, model)
+
+
+def resting_note(fig: Any) -> str:
+    """What a rig keeps at rest for the figure's model (parts without keypoints), for the panel
+    ("" when there is none, or no model to read)."""
+    try:
+        parts = body.body(base_model(fig)).parts
+    except PhotoPoseError:
+        return ""
+    resting = [name for name, part in parts.items() if part.kind == body.REST]
+    if not resting:
+        return ""
+    why = "; ".join(sorted({parts[p].why for p in resting if parts[p].why}))
+    return f"at rest: {', '.join(p.replace('_', ' ') for p in resting)} ({why})"
+
+
 def write_map(fig: Any, model: Model, bone_map: bonemap.BoneMap | None) -> None:
-    """Show ``bone_map`` in the figure's map list (one row per tree segment); None clears it."""
+    """Show ``bone_map`` in the figure's map list (one row per part); None clears it."""
     fig.bone_map.clear()
-    for seg in model.tree:
+    for part in body.body(model).parts:
         item = fig.bone_map.add()
-        item.segment = seg.name
-        item["bone"] = bone_map.bones.get(seg.name, "") if bone_map else ""  # raw: no update callbacks
+        item.segment = part
+        item["bone"] = bone_map.bones.get(part, "") if bone_map else ""  # raw: no update callbacks
+        item["chain"] = ", ".join(bone_map.chains.get(part, ())) if bone_map else ""
     fig["map_root"] = bone_map.root.bone if bone_map and bone_map.root else ""
     fig["map_family"] = bone_map.family if bone_map else ""
 
@@ -68,8 +101,9 @@ def rest_joints(rig: bpy.types.Object, model: Model, bone_map: bonemap.BoneMap) 
     """The model's joints at rest, in armature space, read from the mapped bones."""
     bones = rig.data.bones
     bone_map.check_bones([b.name for b in bones], rig.name)
-    heads = {name: np.array(bones[name].head_local) for name in bone_map.bones.values()}
-    tails = {name: np.array(bones[name].tail_local) for name in bone_map.bones.values()}
+    names = bone_map.all_bones()
+    heads = {name: np.array(bones[name].head_local) for name in names}
+    tails = {name: np.array(bones[name].tail_local) for name in names}
     return bonemap.rest_joints(model, bone_map, heads, tails)
 
 
@@ -80,12 +114,13 @@ def chain(rig: bpy.types.Object, model: Model, bone_map: bonemap.BoneMap) -> pos
     return posing.mapped_chain(model, bone_map, names, parents, rest, connected, rest_joints(rig, model, bone_map))
 
 
-def rig_lengths(rig: bpy.types.Object, model: Model, bone_map: bonemap.BoneMap) -> tuple[dict[str, float], float]:
-    """The model's relative lengths read from the rig, and the rig's world height for the model
-    (the model's height in metres once its units are the rig's, object scale included)."""
-    lengths, per_unit = bonemap.rig_lengths(model, rest_joints(rig, model, bone_map))
+def rig_height(rig: bpy.types.Object, model: Model, bone_map: bonemap.BoneMap) -> float:
+    """The character's height in metres for the model (object scale included): the model's height
+    times the rig's size per model unit (:func:`core.rigging.bonemap.rig_scale`).  It sizes the
+    photo so that the character stands in register; the reconstruction keeps the model's lengths."""
+    per_unit = bonemap.rig_scale(model, rest_joints(rig, model, bone_map))
     scale = float(np.mean(np.abs(np.array(rig.matrix_world.to_scale()))))
-    return lengths, model.figure_height * per_unit * scale
+    return model.figure_height * per_unit * scale
 
 
 def warnings(rig: bpy.types.Object, bone_map: bonemap.BoneMap) -> list[str]:
@@ -152,21 +187,24 @@ def pose(rig: bpy.types.Object, model: Model, bone_map: bonemap.BoneMap, world: 
 
 def check_pose(context: bpy.types.Context, rig: bpy.types.Object, model: Model, bone_map: bonemap.BoneMap,
                world: dict[str, Any]) -> list[str]:
-    """Evaluate the armature once and name every mapped bone that ends up more than
-    :data:`FIGHT_DEG` from its reconstructed segment (constraints, drivers, locks...)."""
+    """Evaluate the armature once and name every driven bone whose axis ends up more than
+    :data:`FIGHT_DEG` from the solved pose (constraints, drivers, locks...)."""
+    chain_ = chain(rig, model, bone_map)
+    quats, locs = posing.solve(chain_, local_targets(rig, model, world))
+    solved = posing.pose_matrices(chain_, quats, locs)[0]
     context.view_layer.update()
+    part_of = {bone: part for part in bone_map.bones for bone in bone_map.bones_of(part)}
     out = []
-    to_world = rig.matrix_world
-    for segment, bone in bone_map.bones.items():
-        seg = model.segment(segment)
+    for b, bone in enumerate(chain_.names):
+        if chain_.mode[b] == posing.PASSIVE or bone not in part_of:
+            continue
         pb = rig.pose.bones[bone]
-        got = np.array(to_world @ pb.tail, dtype=float) - np.array(to_world @ pb.head, dtype=float)
-        want = np.array(tuple(world[seg.b]), dtype=float) - np.array(tuple(world[seg.a]), dtype=float)
-        angle = angle_deg(got, want)
+        got = np.array(pb.matrix, dtype=float)[:3, 1]
+        angle = angle_deg(got, solved[b, :3, 1])
         if angle > FIGHT_DEG:
             names = [c.type for c in pb.constraints if c.enabled and c.influence > 0]
             why = f"constraints {', '.join(names)}" if names else "constraints or drivers on its parents"
-            out.append(f"bone '{bone}' ({segment}) is {angle:.3g} deg off its segment: {why} fight the pose")
+            out.append(f"bone '{bone}' ({part_of[bone]}) is {angle:.3g} deg off its segment: {why} fight the pose")
     return out
 
 

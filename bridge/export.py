@@ -1,5 +1,10 @@
 # SPDX-License-Identifier: GPL-3.0-or-later
-"""Exporting a rig's animation with Blender's own BVH and FBX exporters."""
+"""Exporting a rig's animation with Blender's own BVH and FBX exporters.
+
+The BVH carries position channels on its root bone only (``root_transform_only``): the generated
+humanoid's root is ``hips`` at the pelvis centre, so the file has the hierarchy retargeting tools
+expect (hips -> spine -> neck -> head, clavicles -> arms -> hands, thighs -> shins -> feet -> toes).
+"""
 
 from __future__ import annotations
 
@@ -21,7 +26,7 @@ def export(context: bpy.types.Context, rig: bpy.types.Object, path: str, kind: s
                                selected_editable_objects=[rig]):
         if kind == "BVH":
             result = bpy.ops.export_anim.bvh(filepath=path, frame_start=frame_start, frame_end=frame_end,
-                                             rotate_mode="NATIVE", root_transform_only=False)
+                                             rotate_mode="NATIVE", root_transform_only=True)
         elif kind == "FBX":
             previous = [o for o in scene.objects if o.select_get()]
             for o in previous:

@@ -13,7 +13,7 @@ key                    what it holds
 ``s_min_value``        the smallest feasible ``s`` of the current markers
 ``limiting``           the segment that sets ``s_min``
 ``rank``               the rank of the near-end choice shown (◀ ▶), 0 when not ranked
-``lengths_source``     which lengths are in use ("preset table of …", "from rig …")
+``rig_size``           the driven character's height the photo is scaled to ("'Knight' is 1.8 m …")
 ``rig_warnings``       the last warnings about the driven rig (scale, constraints)
 ``estimated_lengths``  the subject's proportions estimated from the series
 ``series_frames``      the keypoint series' frame numbers ``(F,)``
@@ -45,7 +45,7 @@ S_VALUE = "s_value"
 S_MIN = "s_min_value"
 LIMITING = "limiting"
 RANK = "rank"
-LENGTHS_SOURCE = "lengths_source"
+RIG_SIZE = "rig_size"
 RIG_WARNINGS = "rig_warnings"
 ESTIMATED_LENGTHS = "estimated_lengths"
 SERIES_FRAMES = "series_frames"
@@ -87,8 +87,8 @@ def set_rank(fig: Any, value: int) -> None:
     fig[RANK] = int(value)
 
 
-def lengths_source(fig: Any) -> str:
-    return str(fig.get(LENGTHS_SOURCE, ""))
+def rig_size(fig: Any) -> str:
+    return str(fig.get(RIG_SIZE, ""))
 
 
 def rig_warnings(fig: Any) -> list[str]:

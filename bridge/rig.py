@@ -1,9 +1,12 @@
 # SPDX-License-Identifier: GPL-3.0-or-later
 """A generated armature for a model, posed from the core's reconstruction.
 
-One bone per tree segment (named after it), head at joint ``a``, tail at
-joint ``b``, built in an upright rest pose at the requested real height
-(figure facing -Y, its left toward +X, up +Z).  Posing writes pose-bone
+A human model (one with body roles, :func:`core.rigging.humanoid.is_human`) gets a humanoid rig
+(:mod:`core.rigging.humanoid`: hips, spine, neck, head, clavicles, arms, hands, legs, feet,
+toes), driven like any character through its own bone map (:func:`own_map`, the family
+``generated``).  Any other model gets one bone per tree segment (named after it), head at joint
+``a``, tail at joint ``b``.  Both are built in an upright rest pose at the requested real height
+(figure facing -Y, its left toward +X, up +Z).  Posing the per-segment rig writes pose-bone
 rotations (``matrix_basis``), composed parent-first in armature space from
 each bone's rest matrix, with twist from a second reference direction (the
 first child bone, else the parent bone), so that children sitting off a
@@ -18,10 +21,14 @@ from mathutils import Matrix, Vector
 
 from ..core.errors import InputError
 from ..core.model import Model
+from ..core.rigging import bonemap, humanoid
 from ..core.rigging.posing import bone_tree
 
 RIG_KEY = "photo_pose_model"
 LENGTHS_KEY = "photo_pose_lengths"
+#: ``"humanoid"`` on a generated humanoid rig (absent on a per-segment rig).
+LAYOUT_KEY = "photo_pose_layout"
+HUMANOID = "humanoid"
 _WORLD = {"up": (0, 0, 1), "down": (0, 0, -1), "left": (1, 0, 0), "right": (-1, 0, 0),
           "forward": (0, -1, 0), "backward": (0, 1, 0)}
 
@@ -73,8 +80,22 @@ def rest_positions(model: Model, height_m: float) -> dict[str, Vector]:
     return {name: v - Vector((0, 0, floor)) for name, v in placed.items()}
 
 
+def is_humanoid(rig: bpy.types.Object) -> bool:
+    return rig is not None and rig.type == "ARMATURE" and rig.get(LAYOUT_KEY) == HUMANOID
+
+
+def own_map(rig: bpy.types.Object, model: Model) -> bonemap.BoneMap | None:
+    """The bone map a generated humanoid rig is driven through (None for a per-segment rig)."""
+    if not is_humanoid(rig):
+        return None
+    found = bonemap.family_map(model, "generated", [b.name for b in rig.data.bones])
+    if found is None or not found.bones:
+        raise InputError(f"rig '{rig.name}' lost the bones of a Photo Pose humanoid: create the rig again")
+    return found
+
+
 def check_rig(rig: bpy.types.Object, model: Model) -> None:
-    """Refuse a rig that was not generated for ``model`` with its current lengths."""
+    """Refuse a per-segment rig that was not generated for ``model`` with its current lengths."""
     if rig.type != "ARMATURE":
         raise InputError(f"object '{rig.name}' is not an armature")
     if rig.get(RIG_KEY) != model.name:
@@ -89,30 +110,46 @@ def check_rig(rig: bpy.types.Object, model: Model) -> None:
         raise InputError(f"rig '{rig.name}' has no bone {', '.join(repr(m) for m in missing)}")
 
 
+def _segment_bones(model: Model, rest: dict[str, Vector]) -> list[humanoid.Bone]:
+    tree = bone_tree(model)
+    out = []
+    for k in tree.order:
+        seg, parent = model.tree[k], tree.parent[k]
+        head, tail = np.array(rest[seg.a]), np.array(rest[seg.b])
+        up = model.tree[parent] if parent >= 0 else None
+        connected = up is not None and float(np.linalg.norm(head - np.array(rest[up.b]))) < 1e-9
+        out.append(humanoid.Bone(seg.name, up.name if up is not None else None, head, tail, connected))
+    return out
+
+
 def create_rig(context: bpy.types.Context, model: Model, height_m: float, name: str) -> bpy.types.Object:
-    """A new armature object for ``model`` at ``height_m``; leaves object mode as it was."""
+    """A new armature object for ``model`` at ``height_m`` (a humanoid for a human model, else one
+    bone per segment); leaves object mode as it was."""
+    rest = rest_positions(model, height_m)
+    human = humanoid.is_human(model)
+    layout = humanoid.layout(model, {k: np.array(v) for k, v in rest.items()}) if human \
+        else _segment_bones(model, rest)
     data = bpy.data.armatures.new(name)
     rig = bpy.data.objects.new(name, data)
     context.scene.collection.objects.link(rig)
     rig[RIG_KEY] = model.name
     rig[LENGTHS_KEY] = [float(l) for l in model.lengths]
-    rest = rest_positions(model, height_m)
-    tree = bone_tree(model)
+    if human:
+        rig[LAYOUT_KEY] = HUMANOID
     previous_active = context.view_layer.objects.active
     context.view_layer.objects.active = rig
     bpy.ops.object.mode_set(mode="EDIT")
     try:
         bones = {}
-        for k in tree.order:
-            seg = model.tree[k]
-            bone = data.edit_bones.new(seg.name)
-            bone.head, bone.tail = rest[seg.a], rest[seg.b]
+        for spec in layout:
+            bone = data.edit_bones.new(spec.name)
+            bone.head, bone.tail = Vector(spec.head), Vector(spec.tail)
             bone.roll = 0.0
-            bones[k] = bone
-        for k in tree.order:
-            if tree.parent[k] >= 0:
-                bones[k].parent = bones[tree.parent[k]]
-                bones[k].use_connect = (bones[k].head - bones[tree.parent[k]].tail).length < 1e-9
+            bones[spec.name] = bone
+        for spec in layout:
+            if spec.parent is not None:
+                bones[spec.name].parent = bones[spec.parent]
+                bones[spec.name].use_connect = spec.connected
     finally:
         bpy.ops.object.mode_set(mode="OBJECT")
         context.view_layer.objects.active = previous_active

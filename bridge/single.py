@@ -159,7 +159,7 @@ def repose(fig: Any) -> Reconstruction:
     if rig is not None and rig.name in fig.id_data.objects:
         photo = photo_of(fig)
         targets = rig_io.targets_from_reconstruction(photo, model, result.joints[0], s, depth(photo, model, s))
-        bone_map = bonemap_io.map_of(fig, model)
+        bone_map = bonemap_io.driving_map(fig, rig, model)
         if bone_map is None:
             rig_io.check_rig(rig, model)
             rig_io.pose_rig(rig, model, targets)
@@ -177,24 +177,30 @@ def world_targets(fig: Any) -> tuple[Model, dict[str, Any]]:
                                                             depth(photo, result.model, s))
 
 
-def apply_lengths(fig: Any) -> str:
-    """Make the segment list's lengths the mapped rig's (``lengths_from_rig``) or the preset's,
-    and the figure's height the rig's; returns what is in use, for the panel."""
-    model = base_model(fig)
+def fit_rig(fig: Any) -> str:
+    """Size the figure to its mapped character: ``height`` becomes the rig's height for the model
+    (:func:`bridge.bonemap.rig_height`), so the photo, the camera and the rig stay in register
+    whatever the rig's size.  The reconstruction keeps the model's lengths.  Returns what the
+    panel shows."""
+    model = model_of(fig)
     rig = fig.rig
     bone_map = bonemap_io.map_of(fig, model) if rig is not None else None
-    if fig.lengths_from_rig and bone_map is not None and rig.type == "ARMATURE":
-        lengths, height = bonemap_io.rig_lengths(rig, model, bone_map)
-        sync_segments(fig)
-        for item in fig.segments:
-            item["length"] = lengths.get(item.name, model.segment(item.name).length)
-        fig.height = height
-        kept = [seg.name for seg in model.tree if seg.name not in lengths]
-        fig[figure.LENGTHS_SOURCE] = f"from rig '{rig.name}'" + (f" (preset for {', '.join(kept)})" if kept else "")
-    else:
-        sync_segments(fig, reset_lengths=True)
-        fig[figure.LENGTHS_SOURCE] = f"preset table of '{model.name}'"
-    return figure.lengths_source(fig)
+    if bone_map is None or rig.type != "ARMATURE":
+        fig[figure.RIG_SIZE] = ""
+        return ""
+    fig.height = bonemap_io.rig_height(rig, model, bone_map)
+    fig[figure.RIG_SIZE] = f"'{rig.name}' is {fig.height:.3g} m tall for this model: the photo is scaled to it"
+    return figure.rig_size(fig)
+
+
+def lengths_in_use(fig: Any) -> str:
+    """Which relative lengths the reconstruction uses, for the panel: the preset's human
+    proportions, with the segments the user edited."""
+    base, model = base_model(fig), model_of(fig)
+    edited = [seg.name for seg, now in zip(base.tree, model.tree) if abs(seg.length - now.length) > 1e-6 * seg.length]
+    text = f"preset table of '{base.name}'"
+    return text + (f", {len(edited)} edited ({', '.join(edited[:3])}{', ...' if len(edited) > 3 else ''})"
+                   if edited else "")
 
 
 def ghost_lines(fig: Any) -> list[tuple[Any, Any]]:

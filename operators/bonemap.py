@@ -29,9 +29,10 @@ def _armature_ready(cls, context) -> bool:
 
 
 def _apply(self, context, fig, model, bone_map) -> None:
-    """Put ``bone_map`` on the figure, take the lengths, re-pose and report what fights the pose."""
+    """Put ``bone_map`` on the figure, size the photo to the rig, re-pose and report what fights
+    the pose."""
     bonemap_io.write_map(fig, model, bone_map)
-    source = single.apply_lengths(fig)
+    size = single.fit_rig(fig)
     problems = bonemap_io.warnings(fig.rig, bone_map)
     try:
         single.repose(fig)
@@ -41,7 +42,7 @@ def _apply(self, context, fig, model, bone_map) -> None:
     for line in problems:
         self.report({"WARNING"}, line)
     figure.set_rig_warnings(fig, problems)
-    self.report({"INFO"}, f"lengths {source}")
+    self.report({"INFO"}, f"reconstruction lengths: {single.lengths_in_use(fig)}; {size}")
 
 
 def _fights(context, fig, bone_map) -> list[str]:
@@ -50,8 +51,9 @@ def _fights(context, fig, bone_map) -> list[str]:
 
 
 class PHOTOPOSE_OT_auto_map(bpy.types.Operator):
-    """Map the model's segments to the rig's bones from their names (the generated rig, Rigify
-    metarig or generated rig, Mixamo, common .L/_L/Left naming); reports what it could not map"""
+    """Map the model's segments and body parts (head, clavicles, hands, feet, toes) to the rig's
+    bones from their names (the generated rig, Rigify metarig or generated rig, Mixamo, common
+    .L/_L/Left naming) and size the photo to the rig; reports what it could not map"""
 
     bl_idname = "photo_pose.auto_map"
     bl_label = "Auto-Map Bones"
@@ -145,7 +147,7 @@ class PHOTOPOSE_OT_clear_map(bpy.types.Operator):
         bonemap_io.write_map(fig, figure.base_model(fig), None)
         fig.bone_map.clear()
         figure.set_rig_warnings(fig, [])
-        figure.sync_segments(fig, reset_lengths=True)
+        fig[figure.RIG_SIZE] = ""
         return {"FINISHED"}
 
 

@@ -6,7 +6,8 @@ from __future__ import annotations
 
 import bpy
 
-from ..bridge import figure
+from ..bridge import bonemap as bonemap_io
+from ..bridge import figure, single
 
 
 class PHOTOPOSE_UL_segments(bpy.types.UIList):
@@ -200,8 +201,12 @@ class PHOTOPOSE_PT_rig(_Step, bpy.types.Panel):
         row.operator("photo_pose.save_map", text="", icon="FILE_TICK")
         row.operator("photo_pose.clear_map", text="", icon="X")
         if not len(fig.bone_map):
-            layout.label(text="Generated rig: no bone map needed" if fig.rig.get("photo_pose_model")
+            generated = fig.rig.get("photo_pose_model")
+            layout.label(text="Generated rig: no bone map needed" if generated
                          else "Press Auto-Map to drive this armature", icon="INFO")
+            note = bonemap_io.resting_note(fig) if generated else ""
+            if note:
+                layout.label(text=note)
             return
         if fig.map_family:
             layout.label(text=f"Bone map: {fig.map_family.replace('_', ' ')}")
@@ -209,8 +214,13 @@ class PHOTOPOSE_PT_rig(_Step, bpy.types.Panel):
         col.prop_search(fig, "map_root", fig.rig.data, "bones", text="root")
         for item in fig.bone_map:
             col.prop_search(item, "bone", fig.rig.data, "bones", text=item.segment.replace("_", " "))
-        layout.prop(fig, "lengths_from_rig")
-        layout.label(text=f"Lengths: {figure.lengths_source(fig) or 'preset table'}", icon="DRIVER_DISTANCE")
+            if item.chain or (item.bone and item.segment in bonemap_io.CHAIN_PARTS):
+                col.prop(item, "chain", text="   then")
+        layout.label(text=f"Lengths: {single.lengths_in_use(fig)} (human proportions;", icon="DRIVER_DISTANCE")
+        layout.label(text="the character is posed by direction, its bone lengths never enter the solve)")
+        size = figure.rig_size(fig)
+        if size:
+            layout.label(text=size, icon="ARMATURE_DATA")
         for line in figure.rig_warnings(fig):
             layout.label(text=line, icon="ERROR")
         if figure.series_length(fig):

@@ -36,6 +36,7 @@ import numpy as np
 from .. import jsonio
 from ..errors import InputError
 from ..model import Model
+from . import body
 
 FORMAT = "photo_pose.bonemap"
 RIGMAP_PACKAGE = __package__ + ".rigmaps"
@@ -55,16 +56,20 @@ class RootDrive:
 
 @dataclass(frozen=True)
 class BoneMap:
-    """Segment -> bone names for one model, plus the optional root drive."""
+    """Part (a segment, or a human part of :mod:`core.rigging.body`) -> bone names for one model,
+    plus the optional root drive.  ``chains`` holds, for a part several bones follow (a spine of
+    three bones), the bones after the first, each a child of the one before."""
 
     model: str
     bones: Mapping[str, str]
     root: RootDrive | None = None
     family: str = "custom"
+    chains: Mapping[str, tuple[str, ...]] = field(default_factory=dict)
 
     def to_dict(self) -> dict[str, Any]:
         data: dict[str, Any] = {"format": FORMAT, "model": self.model, "family": self.family,
-                                "bones": dict(self.bones)}
+                                "bones": {part: [bone, *self.chains[part]] if self.chains.get(part) else bone
+                                          for part, bone in self.bones.items()}}
         if self.root is not None:
             data["root"] = {"bone": self.root.bone, "joint": self.root.joint,
                             "primary": list(self.root.primary), "secondary": list(self.root.secondary)}
@@ -80,21 +85,30 @@ class BoneMap:
         name = data.get("model", model.name)
         if name != model.name:
             raise InputError(f"{source}: the map is for model '{name}', not '{model.name}'")
-        bones = data.get("bones")
-        if not isinstance(bones, dict) or not bones:
-            raise InputError(f"{source}: 'bones' must map segment names to bone names")
-        segments = {seg.name for seg in model.tree}
-        for segment, bone in bones.items():
-            if segment not in segments:
-                raise InputError(f"{source}: model '{model.name}' has no segment '{segment}' "
-                                 f"(segments: {', '.join(seg.name for seg in model.tree)})")
-            if not isinstance(bone, str) or not bone.strip():
-                raise InputError(f"{source}: segment '{segment}' needs a bone name, got {bone!r}")
+        given = data.get("bones")
+        if not isinstance(given, dict) or not given:
+            raise InputError(f"{source}: 'bones' must map segment or part names to bone names")
+        parts = body.body(model).parts
+        bones: dict[str, str] = {}
+        chains: dict[str, tuple[str, ...]] = {}
         used: dict[str, str] = {}
-        for segment, bone in bones.items():
-            if bone in used:
-                raise InputError(f"{source}: bone '{bone}' is mapped to both '{used[bone]}' and '{segment}'")
-            used[bone] = segment
+        for part, value in given.items():
+            if part not in parts:
+                raise InputError(f"{source}: model '{model.name}' has no segment or part '{part}' "
+                                 f"(it has: {', '.join(parts)})")
+            names = value if isinstance(value, list) else [value]
+            if not names or not all(isinstance(b, str) and b.strip() for b in names):
+                raise InputError(f"{source}: '{part}' needs a bone name or a list of bone names, got {value!r}")
+            if len(names) > 1 and part not in body.CHAINS:
+                raise InputError(f"{source}: only {' and '.join(body.CHAINS)} may be followed by several bones, "
+                                 f"not '{part}'")
+            for bone in names:
+                if bone in used:
+                    raise InputError(f"{source}: bone '{bone}' is mapped to both '{used[bone]}' and '{part}'")
+                used[bone] = part
+            bones[part] = names[0]
+            if len(names) > 1:
+                chains[part] = tuple(names[1:])
         root = data.get("root")
         drive = None
         if root is not None:
@@ -115,7 +129,7 @@ class BoneMap:
                         raise InputError(f"{source}: root {what} names unknown joint {joint_name!r}")
             drive = RootDrive(root["bone"], joint, primary, secondary)  # type: ignore[arg-type]
         family = data.get("family", "custom")
-        return cls(model.name, dict(bones), drive, str(family))
+        return cls(model.name, bones, drive, str(family), chains)
 
     def save(self, path: str | os.PathLike[str]) -> None:
         with open(path, "w", encoding="utf-8") as f:
@@ -123,8 +137,16 @@ class BoneMap:
             f.write("\n")
 
     def all_bones(self) -> list[str]:
-        """Every bone the map names (the root first)."""
-        return ([self.root.bone] if self.root else []) + list(self.bones.values())
+        """Every bone the map names (the root first, then each part's bones in chain order)."""
+        out = [self.root.bone] if self.root else []
+        for part, bone in self.bones.items():
+            out += [bone, *self.chains.get(part, ())]
+        return out
+
+    def bones_of(self, part: str) -> tuple[str, ...]:
+        """The bones following ``part`` (empty when unmapped)."""
+        first = self.bones.get(part)
+        return () if first is None else (first, *self.chains.get(part, ()))
 
     def check_bones(self, bone_names: Sequence[str], rig: str) -> None:
         """Refuse a map naming bones the armature does not have, listing every one."""
@@ -159,22 +181,32 @@ def default_root(model: Model, bone: str) -> RootDrive:
 # ------------------------------------------------------------------ detection
 @dataclass(frozen=True)
 class Detection:
-    """What :func:`detect` found: the map, its family, and segments it could not map."""
+    """What :func:`detect` found: the map, its family, and the parts it could not map."""
 
     map: BoneMap
     family: str
-    unmapped: tuple[str, ...]          # segments expected to have a bone but none was found
-    references: tuple[str, ...] = ()   # segments used only as twist references (no bone expected)
+    unmapped: tuple[str, ...]          # parts expected to have a bone but none was found
+    references: tuple[str, ...] = ()   # segments used only as directions of others (no bone expected)
     notes: tuple[str, ...] = field(default=())
+    at_rest: tuple[str, ...] = ()      # mapped parts without keypoints: their bones stay at rest
+    rest_why: str = ""                 # why they have none ("no hand keypoints; ...")
 
     def message(self) -> str:
-        found = len(self.map.bones) + (1 if self.map.root else 0)
+        found = len(self.map.all_bones())
         text = f"{self.family}: {found} bone(s) mapped"
         if self.unmapped:
             text += f"; no bone found for {', '.join(self.unmapped)}"
+        if self.at_rest:
+            text += f"; {', '.join(self.at_rest)} kept at rest ({self.rest_why or 'no keypoints'})"
         if self.references:
-            text += f"; {', '.join(self.references)} only twist references"
+            shown = self.references if len(self.references) <= 4 else self.references[:3] + (
+                f"{len(self.references) - 3} more",)
+            text += f"; {', '.join(shown)} only reference directions"
         return text
+
+    def limbs_mapped(self, model: Model) -> bool:
+        """Every limb (and the spine) has a bone: enough to pose a character."""
+        return all(p in self.map.bones for p in body.limbs(model))
 
 
 @lru_cache(maxsize=None)
@@ -198,17 +230,40 @@ def _from_family(model: Model, data: dict[str, Any], bones: Sequence[str]) -> Bo
         stripped.setdefault(_strip(bone, prefix), bone)
     if not all(sig in stripped for sig in data["signature"]):
         return None
-    segments = {seg.name for seg in model.tree}
-    mapped = {}
-    for segment, candidates in data["bones"].items():
-        if segment not in segments:
-            continue
-        hit = next((stripped[c] for c in candidates if c in stripped), None)
-        if hit is not None:
-            mapped[segment] = hit
+    parts = body.body(model).parts
+    mapped: dict[str, str] = {}
+    chains: dict[str, tuple[str, ...]] = {}
+    taken: set[str] = set()
     root = data.get("root")
+    if root and root in stripped:
+        taken.add(stripped[root])
+    candidates = dict(data.get("bones", {}))
+    if data.get("by_name"):
+        for part in parts:
+            candidates.setdefault(part, [part])
+    for part, options in candidates.items():
+        if part not in parts:
+            continue
+        for option in options:
+            names = option if isinstance(option, list) else [option]
+            found: list[str] = []
+            for name in names:          # a chain: the bones present, in order, up to the first missing
+                if name not in stripped or stripped[name] in taken:
+                    break
+                found.append(stripped[name])
+            if found:
+                mapped[part] = found[0]
+                if len(found) > 1 and part in body.CHAINS:
+                    chains[part] = tuple(found[1:])
+                taken.update(found if part in body.CHAINS else found[:1])
+                break
     drive = default_root(model, stripped[root]) if root and root in stripped and model.prior else None
-    return BoneMap(model.name, mapped, drive, data["name"])
+    return BoneMap(model.name, mapped, drive, data["name"], chains)
+
+
+def family_map(model: Model, name: str, bones: Sequence[str]) -> BoneMap | None:
+    """The map rig family ``name`` gives an armature with ``bones`` (None: not that family)."""
+    return _from_family(model, family(name), bones)
 
 
 _SIDES = (("left", re.compile(r"(?:^|(?<=[._\-\s:]))(left|l)(?=[._\-\s]|$)|left", re.I)),
@@ -233,46 +288,46 @@ def _is_helper(name: str, helpers: Sequence[str]) -> bool:
 
 
 def _common(model: Model, bones: Sequence[str], parents: Sequence[str | None]) -> BoneMap:
+    """Common naming: a side token plus a body-part word (``rigmaps/common.json``); sided parts
+    are ``left_<part>`` / ``right_<part>`` of the model, unsided ones its ``spine`` and ``head``
+    (a neck bone found too makes the head a neck-and-head chain)."""
     data = family("common")
     helpers = data["helpers"]
     usable = [b for b in bones if not _is_helper(b, helpers)]
     depth = _depths(bones, parents)
     parsed = {b: side_and_word(b) for b in usable}
-    segments = {seg.name for seg in model.tree}
+    parts = body.body(model).parts
     mapped: dict[str, str] = {}
+    chains: dict[str, tuple[str, ...]] = {}
     taken: set[str] = set()
+
+    def find(side: str | None, words: Sequence[str]) -> str | None:
+        for word in words:
+            hits = sorted((depth[b], b) for b, (s, w) in parsed.items() if s == side and w == word and b not in taken)
+            if hits:
+                taken.add(hits[0][1])
+                return hits[0][1]
+        return None
+
+    root_bone = find(None, data["root"])
     for part, words in data["parts"].items():
         for side in ("left", "right"):
-            segment = f"{side}_{part}" if f"{side}_{part}" in segments else None
-            if segment is None:
-                segment = next((s for s in segments if s.startswith(side) and s.endswith(
-                    {"upper_arm": "upper_arm", "forearm": "forearm", "thigh": "thigh", "foreleg": "foreleg"}[part])),
-                    None)
-            if segment is None:
-                continue
-            for word in words:
-                hits = sorted((depth[b], b) for b, (s, w) in parsed.items() if s == side and w == word
-                              and b not in taken)
-                if hits:
-                    mapped[segment] = hits[0][1]
-                    taken.add(hits[0][1])
-                    break
-    root_bone = None
-    for word in data["root"]:
-        hits = sorted((depth[b], b) for b, (s, w) in parsed.items() if s is None and w == word and b not in taken)
-        if hits:
-            root_bone = hits[0][1]
-            taken.add(root_bone)
-            break
-    if "spine" in segments:
-        for word in data["spine"]:
-            hits = sorted((depth[b], b) for b, (s, w) in parsed.items() if s is None and w == word
-                          and b not in taken)
-            if hits:
-                mapped["spine"] = hits[0][1]
-                break
+            if f"{side}_{part}" in parts:
+                hit = find(side, words)
+                if hit is not None:
+                    mapped[f"{side}_{part}"] = hit
+    for part in ("spine", "head"):
+        if part in parts:
+            hit = find(None, data[part])
+            if hit is not None:
+                mapped[part] = hit
+    neck = find(None, data["neck"]) if "head" in mapped else None
+    if neck is not None:   # the neck leads the head chain when the head hangs from it
+        parent = dict(zip(bones, parents))
+        if parent.get(mapped["head"]) == neck:
+            mapped["head"], chains["head"] = neck, (mapped["head"],)
     drive = default_root(model, root_bone) if root_bone and model.prior else None
-    return BoneMap(model.name, mapped, drive, "common")
+    return BoneMap(model.name, mapped, drive, "common", chains)
 
 
 def _depths(bones: Sequence[str], parents: Sequence[str | None]) -> dict[str, int]:
@@ -292,8 +347,8 @@ def detect(model: Model, bones: Sequence[str], parents: Sequence[str | None] | N
 
     Tries the known families (the generated rig, a generated Rigify rig, the Rigify
     / Blender human metarig, Mixamo), then common naming; the family mapping most
-    segments wins.  Segments a family expects a bone for but that none was found
-    for are listed in ``unmapped``.
+    parts wins.  Parts expected to have a bone (:func:`core.rigging.body.expected`) that
+    none was found for are listed in ``unmapped``.
     """
     parents = list(parents) if parents is not None else [None] * len(bones)
     if len(parents) != len(bones):
@@ -304,34 +359,46 @@ def detect(model: Model, bones: Sequence[str], parents: Sequence[str | None] | N
         if found is not None:
             candidates.append(found)
     candidates.append(_common(model, bones, parents))
-    best = max(candidates, key=lambda m: (len(m.bones) + (m.root is not None), -candidates.index(m)))
+    best = max(candidates, key=lambda m: (len(m.all_bones()), -candidates.index(m)))
     data = family(best.family)
-    references = tuple(r for r in data.get("references", []) if any(s.name == r for s in model.tree))
-    expected = [seg.name for seg in model.tree if seg.name not in references]
-    unmapped = tuple(s for s in expected if s not in best.bones)
+    expected = body.expected(model, data.get("references", []))
+    references = tuple(p for p in body.body(model).parts
+                       if p not in expected and p not in best.bones and body.body(model).parts[p].kind == body.POINT)
+    unmapped = tuple(p for p in expected if p not in best.bones)
+    parts = body.body(model).parts
+    at_rest = tuple(p for p in best.bones if parts[p].kind == body.REST)
+    why = "; ".join(sorted({parts[p].why for p in at_rest if parts[p].why}))
     notes = () if best.root is not None or best.family == "generated" else ("no root bone found",)
-    return Detection(best, best.family, unmapped, references, notes)
+    return Detection(best, best.family, unmapped, references, notes, at_rest, why)
 
 
-# ------------------------------------------------------------------ lengths from a rig
+# ------------------------------------------------------------------ the rig's rest joints and size
 def rest_joints(model: Model, bone_map: BoneMap, heads: Mapping[str, np.ndarray],
                 tails: Mapping[str, np.ndarray]) -> dict[str, np.ndarray]:
     """Rest positions of the model's joints read from mapped bones (armature space).
 
-    A segment's bone gives its ``a`` joint (head) and its ``b`` joint (tail); a
-    midpoint is the middle of its pair; a joint no mapped bone reaches is left out.
+    A segment's bones give its ``a`` joint (the first bone's head) and its ``b`` joint (the
+    last bone's tail); then a foot's bones give the ankle (head) and the toe keypoint (the toe
+    bone's tail, else the foot bone's); a midpoint is the middle of its pair; a joint no mapped
+    bone reaches is left out.
     """
     out: dict[str, np.ndarray] = {}
-    for seg in model.tree:
-        bone = bone_map.bones.get(seg.name)
-        if bone is None or seg.a in model.midpoints or seg.b in model.midpoints:
+    parts = body.body(model).parts
+    segments = {seg.name for seg in model.tree}
+    points = [(name, parts[name]) for name in bone_map.bones if name in segments and parts[name].kind == body.POINT]
+    for name, part in points:
+        if part.a not in model.midpoints and part.b not in model.midpoints:
+            out.setdefault(part.a, np.asarray(heads[bone_map.bones[name]], float))
+    for name, part in points:
+        if part.b not in model.midpoints:
+            out.setdefault(part.b, np.asarray(tails[bone_map.bones_of(name)[-1]], float))
+    for side in body.SIDES:
+        foot = parts.get(f"{side}_foot")
+        if foot is None or foot.kind != body.FRAME or f"{side}_foot" not in bone_map.bones:
             continue
-        out.setdefault(seg.a, np.asarray(heads[bone], float))
-    for seg in model.tree:
-        bone = bone_map.bones.get(seg.name)
-        if bone is None or seg.b in model.midpoints:
-            continue
-        out.setdefault(seg.b, np.asarray(tails[bone], float))
+        out.setdefault(foot.a, np.asarray(heads[bone_map.bones[f"{side}_foot"]], float))
+        tip = bone_map.bones.get(f"{side}_toes", bone_map.bones[f"{side}_foot"])
+        out.setdefault(foot.b, np.asarray(tails[tip], float))
     changed = True
     while changed:
         changed = False
@@ -342,19 +409,15 @@ def rest_joints(model: Model, bone_map: BoneMap, heads: Mapping[str, np.ndarray]
     return out
 
 
-def rig_lengths(model: Model, joints: Mapping[str, np.ndarray]) -> tuple[dict[str, float], float]:
-    """Relative lengths of the tree segments whose joints the rig locates, in the model's units,
-    and the rig units per model unit.
-
-    The rig's lengths are scaled so that, over the segments measured, they sum to
-    the model's own: the model keeps its units and height, the proportions become
-    the rig's.  Segments the rig does not locate keep the model's length.
-    """
-    measured = {seg.name: float(np.linalg.norm(joints[seg.b] - joints[seg.a])) for seg in model.tree
-                if seg.a in joints and seg.b in joints}
-    measured = {k: v for k, v in measured.items() if v > 0}
-    if not measured:
-        raise InputError("the bone map locates no segment's two joints: lengths cannot be read from the rig")
-    preset = {seg.name: seg.length for seg in model.tree}
-    rig_per_unit = sum(measured.values()) / sum(preset[k] for k in measured)
-    return {k: v / rig_per_unit for k, v in measured.items()}, rig_per_unit
+def rig_scale(model: Model, joints: Mapping[str, np.ndarray]) -> float:
+    """The rig's units per model unit: the median, over the segments whose two joints the rig
+    locates, of the rig's length over the model's.  The reconstruction keeps the model's
+    (human) proportions; this only sizes the photo so that the character stands in register:
+    a rig with human proportions lands every joint on its marker, one with shorter legs keeps
+    its torso and arms there."""
+    ratios = [float(np.linalg.norm(joints[seg.b] - joints[seg.a])) / seg.length for seg in model.tree
+              if seg.a in joints and seg.b in joints]
+    ratios = [r for r in ratios if r > 0]
+    if not ratios:
+        raise InputError("the bone map locates no segment's two joints: the rig's size cannot be read")
+    return float(np.median(ratios))

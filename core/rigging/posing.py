@@ -21,7 +21,6 @@ for an armature and a :class:`core.bonemap.BoneMap`.
 from __future__ import annotations
 
 from dataclasses import dataclass
-from functools import lru_cache
 from typing import TYPE_CHECKING, Mapping, Sequence
 
 import numpy as np
@@ -29,13 +28,16 @@ import numpy as np
 from ..vectors import unit
 from ..errors import InputError
 from ..model import Model
+from . import body as body_parts
+from .body import BoneTree, bone_tree  # noqa: F401 - re-exported: the generated rig's bone order
 
 if TYPE_CHECKING:
     from .bonemap import BoneMap
 
 _EPS = 1e-12
-#: Bone modes: point along a segment; keep the rest pose relative to the parent; follow a frame.
-POINT, PASSIVE, FRAME = 0, 1, 2
+#: Bone modes: point along a segment; keep the rest pose relative to the parent; follow a frame;
+#: take a chain lead's share of its turn (the bones after the first of a spine or neck chain).
+POINT, PASSIVE, FRAME, FOLLOW = 0, 1, 2, 3
 
 
 @dataclass(frozen=True, eq=False)
@@ -55,14 +57,20 @@ class Chain:
     offset: np.ndarray | None = None    # (B, 3) rest head minus the rest position of its anchor joint
     anchor: np.ndarray | None = None    # joint the (unconnected) head follows; default: ``head``
     rest_dir: np.ndarray | None = None  # (B, 3) FRAME bones: rest direction of ``tail - head``
+    lead: np.ndarray | None = None      # FOLLOW bones: the index of their chain's first bone, else -1
+    share: np.ndarray | None = None     # the fraction of its chain's turn a bone takes (1: no chain)
+    derived: tuple[tuple[int, int], ...] = ()   # joints appended to the targets: midpoints of two
 
     def __post_init__(self) -> None:
         count = len(self.names)
         defaults = {"mode": np.full(count, POINT, dtype=np.intp), "offset": np.zeros((count, 3)),
-                    "anchor": np.asarray(self.head, dtype=np.intp).copy(), "rest_dir": np.zeros((count, 3))}
+                    "anchor": np.asarray(self.head, dtype=np.intp).copy(), "rest_dir": np.zeros((count, 3)),
+                    "lead": np.full(count, -1, dtype=np.intp), "share": np.ones(count)}
         for name, value in defaults.items():
             if getattr(self, name) is None:
                 object.__setattr__(self, name, value)
+        if np.shape(self.lead) != (count,) or np.shape(self.share) != (count,):
+            raise InputError(f"chain: 'lead' and 'share' must have one entry per bone ({count})")
         if np.shape(self.mode) != (count,) or np.shape(self.anchor) != (count,):
             raise InputError(f"chain: 'mode' and 'anchor' must have one entry per bone ({count})")
         if np.shape(self.offset) != (count, 3) or np.shape(self.rest_dir) != (count, 3):
@@ -131,6 +139,26 @@ def quaternions(rotations: np.ndarray) -> np.ndarray:
     return np.where(q[..., :1] < 0, -q, q)
 
 
+def rotation_matrices(q: np.ndarray) -> np.ndarray:
+    """Unit quaternions ``(..., 4)`` (w, x, y, z) -> rotation matrices ``(..., 3, 3)``."""
+    w, x, y, z = np.moveaxis(unit(np.asarray(q, dtype=float)), -1, 0)
+    return np.stack([
+        np.stack([1 - 2 * (y * y + z * z), 2 * (x * y - w * z), 2 * (x * z + w * y)], -1),
+        np.stack([2 * (x * y + w * z), 1 - 2 * (x * x + z * z), 2 * (y * z - w * x)], -1),
+        np.stack([2 * (x * z - w * y), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y)], -1),
+    ], -2)
+
+
+def fraction(rotations: np.ndarray, t: float) -> np.ndarray:
+    """The rotations ``(..., 3, 3)`` by ``t`` times their angle about the same axis (``t = 1/n``
+    applied ``n`` times gives the rotation back)."""
+    q = quaternions(rotations)
+    half = np.arctan2(np.linalg.norm(q[..., 1:], axis=-1), q[..., 0])
+    axis = unit(q[..., 1:])
+    out = np.concatenate([np.cos(t * half)[..., None], np.sin(t * half)[..., None] * axis], -1)
+    return rotation_matrices(out)
+
+
 def continuous(q: np.ndarray, axis: int = 0) -> np.ndarray:
     """Flip quaternion signs along ``axis`` (frames) so consecutive keys have a dot product >= 0."""
     q = np.moveaxis(np.asarray(q, dtype=float), axis, 0)
@@ -151,19 +179,30 @@ def solve(chain: Chain, targets: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     its rest direction ``rest_dir`` onto ``tail - head`` the same way.  PASSIVE
     bones get the identity basis.  Connected bones get zero location (their heads
     stay on the parent's tail); others are moved so their heads reach their anchor
-    joint plus their rest offset, turned with the parent.
+    joint plus their rest offset, turned with the parent (FRAME and FOLLOW bones with no anchor,
+    ``anchor < 0``, keep their rest offset from the parent).
+
+    A chain of ``n`` bones following one part (a spine, a neck and head) shares the turn: its
+    first bone is solved as a FRAME bone, then takes ``share = 1/n`` of the turn beyond its
+    carried pose, and each FOLLOW bone after it the same turn again, so that the last bone ends
+    exactly as the part's frame.  ``chain.derived`` joints (midpoints) are appended to
+    ``targets`` when they hold the model's joints only.
     """
     targets = np.asarray(targets, dtype=float)
     if targets.ndim != 3 or targets.shape[-1] != 3:
         raise InputError(f"targets must be (frames, joints, 3), got shape {targets.shape}")
     if not np.isfinite(targets).all():
         raise InputError("targets contain NaN or infinite coordinates")
+    if chain.derived:
+        mids = np.stack([(targets[:, p] + targets[:, q]) / 2 for p, q in chain.derived], 1)
+        targets = np.concatenate([targets, mids], 1)
     frames, count = targets.shape[0], len(chain.names)
     rest_rot = chain.rest[:, :3, :3]
     posed_rot = np.empty((frames, count, 3, 3))
     posed_pos = np.empty((frames, count, 3))
     quats = np.empty((frames, count, 4))
     locs = np.zeros((frames, count, 3))
+    turn: dict[int, np.ndarray] = {}     # a chain's first bone -> the turn each of its bones takes
     for b in range(count):
         mode, p = chain.mode[b], chain.parent[b]
         carried = np.broadcast_to(rest_rot[b], (frames, 3, 3)) if p < 0 else \
@@ -173,6 +212,11 @@ def solve(chain: Chain, targets: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         if mode == PASSIVE:
             posed_rot[:, b], posed_pos[:, b] = carried, carried_pos
             quats[:, b] = (1.0, 0.0, 0.0, 0.0)
+            continue
+        if mode == FOLLOW:
+            rotation, head = turn[int(chain.lead[b])] @ carried, carried_pos
+            posed_rot[:, b], posed_pos[:, b] = rotation, head
+            _basis(chain, b, p, rotation, head, posed_rot, posed_pos, quats, locs)
             continue
         direction = targets[:, chain.tail[b]] - targets[:, chain.head[b]]
         if (np.linalg.norm(direction, axis=-1) < _EPS).any():
@@ -187,7 +231,10 @@ def solve(chain: Chain, targets: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
                 target_frame, ok = _frames(direction, ref)
                 twisted = target_frame @ rest_frame.T @ rest_rot[b]
                 rotation = np.where(ok[:, None, None], twisted, rotation)
-        if chain.connected[b] and p >= 0:
+        if chain.share[b] < 1:
+            turn[b] = fraction(rotation @ np.swapaxes(carried, -1, -2), float(chain.share[b]))
+            rotation = turn[b] @ carried
+        if (chain.connected[b] and p >= 0) or (chain.anchor[b] < 0 and mode == FRAME):
             head = carried_pos
         else:
             # the rest offset of the head from its joint lives in the parent's body (a root: its own)
@@ -195,33 +242,35 @@ def solve(chain: Chain, targets: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
             delta = (posed_rot[:, p] if body == p else rotation) @ rest_rot[body].T
             head = targets[:, chain.anchor[b]] + delta @ chain.offset[b]
         posed_rot[:, b], posed_pos[:, b] = rotation, head
-        if p < 0:
-            basis_rot = rest_rot[b].T @ rotation
-            basis_pos = (head - chain.rest[b, :3, 3]) @ rest_rot[b]
-        else:
-            # basis = (parent_rest^-1 rest)^-1 (posed_parent^-1 pose)
-            relative_rest = rest_rot[p].T @ rest_rot[b]
-            offset_rest = (chain.rest[b, :3, 3] - chain.rest[p, :3, 3]) @ rest_rot[p]
-            rel_rot = np.swapaxes(posed_rot[:, p], -1, -2) @ rotation
-            rel_pos = np.einsum("fji,fj->fi", posed_rot[:, p], head - posed_pos[:, p])
-            basis_rot = relative_rest.T @ rel_rot
-            basis_pos = (rel_pos - offset_rest) @ relative_rest
-        quats[:, b] = quaternions(basis_rot)
-        if not chain.connected[b]:
-            locs[:, b] = basis_pos
+        _basis(chain, b, p, rotation, head, posed_rot, posed_pos, quats, locs)
     return quats, locs
+
+
+def _basis(chain: Chain, b: int, p: int, rotation: np.ndarray, head: np.ndarray, posed_rot: np.ndarray,
+           posed_pos: np.ndarray, quats: np.ndarray, locs: np.ndarray) -> None:
+    """Write bone ``b``'s pose basis for its posed ``rotation`` and ``head`` (armature space)."""
+    rest_rot = chain.rest[:, :3, :3]
+    if p < 0:
+        basis_rot = rest_rot[b].T @ rotation
+        basis_pos = (head - chain.rest[b, :3, 3]) @ rest_rot[b]
+    else:
+        # basis = (parent_rest^-1 rest)^-1 (posed_parent^-1 pose)
+        relative_rest = rest_rot[p].T @ rest_rot[b]
+        offset_rest = (chain.rest[b, :3, 3] - chain.rest[p, :3, 3]) @ rest_rot[p]
+        rel_rot = np.swapaxes(posed_rot[:, p], -1, -2) @ rotation
+        rel_pos = np.einsum("fji,fj->fi", posed_rot[:, p], head - posed_pos[:, p])
+        basis_rot = relative_rest.T @ rel_rot
+        basis_pos = (rel_pos - offset_rest) @ relative_rest
+    quats[:, b] = quaternions(basis_rot)
+    if not chain.connected[b]:
+        locs[:, b] = basis_pos
 
 
 def pose_matrices(chain: Chain, quats: np.ndarray, locs: np.ndarray) -> np.ndarray:
     """Forward kinematics: armature-space pose matrices ``(F, B, 4, 4)`` of bones posed by
     bases ``quats``/``locs`` (Blender's ``pose_bone.matrix``); the inverse check of :func:`solve`."""
     frames, count = quats.shape[:2]
-    w, x, y, z = np.moveaxis(unit(quats), -1, 0)
-    rot = np.stack([
-        np.stack([1 - 2 * (y * y + z * z), 2 * (x * y - w * z), 2 * (x * z + w * y)], -1),
-        np.stack([2 * (x * y + w * z), 1 - 2 * (x * x + z * z), 2 * (y * z - w * x)], -1),
-        np.stack([2 * (x * z - w * y), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y)], -1),
-    ], -2)
+    rot = rotation_matrices(quats)
     mats = np.empty((frames, count, 4, 4))
     basis = np.zeros((frames, count, 4, 4))
     basis[..., :3, :3] = rot
@@ -234,46 +283,6 @@ def pose_matrices(chain: Chain, quats: np.ndarray, locs: np.ndarray) -> np.ndarr
         else:
             mats[:, b] = mats[:, p] @ (np.linalg.inv(chain.rest[p]) @ chain.rest[b]) @ basis[:, b]
     return mats
-
-
-@dataclass(frozen=True)
-class BoneTree:
-    order: tuple[int, ...]      # tree segment indices, parents first
-    parent: dict[int, int]      # segment -> parent segment (-1 for the root bone)
-    secondary: dict[int, int]   # segment -> segment giving its twist reference (-1: none)
-
-
-@lru_cache(maxsize=32)
-def bone_tree(model: Model) -> BoneTree:
-    """Parent-first bone order: a segment hangs from the first placed one it touches
-    (through a shared joint, or through the midpoint joint a girdle defines)."""
-    mids = {m: set(pq) for m, pq in model.midpoints.items()}
-
-    def attach(k: int) -> set[str]:
-        seg = model.tree[k]
-        joints = {seg.a, seg.b}
-        joints |= {m for m, pq in mids.items() if pq == {seg.a, seg.b}}
-        return joints
-
-    count = len(model.tree)
-    root = next((k for k in range(count) if model.root in attach(k)), 0)
-    order, parent = [root], {root: -1}
-    while len(order) < count:
-        for k in range(count):
-            if k in parent:
-                continue
-            host = next((o for o in order if attach(o) & attach(k)), None)
-            if host is not None:
-                order.append(k)
-                parent[k] = host
-                break
-        else:  # disconnected pieces (validated models don't have them)
-            k = next(k for k in range(count) if k not in parent)
-            order.append(k)
-            parent[k] = -1
-    children = {k: [c for c in order if parent[c] == k] for k in order}
-    secondary = {k: (children[k][0] if children[k] else parent[k]) for k in order}
-    return BoneTree(tuple(order), parent, secondary)
 
 
 def model_chain(model: Model, rest: np.ndarray, rest_joints: np.ndarray,
@@ -297,11 +306,6 @@ def model_chain(model: Model, rest: np.ndarray, rest_joints: np.ndarray,
                  ref_a, ref_b, rest_ref, conn)
 
 
-def _secondary_segment(model: Model, segment: str) -> int:
-    """The tree segment whose direction twists ``segment``'s bone (:func:`bone_tree`'s choice)."""
-    return bone_tree(model).secondary[model.tree_index(segment)]
-
-
 def mapped_chain(model: Model, bone_map: "BoneMap", names: Sequence[str], parents: Sequence[str | None],
                  rest: np.ndarray, connected: Sequence[bool], rest_joints: Mapping[str, np.ndarray]) -> Chain:
     """The :class:`Chain` of any armature driven through ``bone_map``.
@@ -309,12 +313,15 @@ def mapped_chain(model: Model, bone_map: "BoneMap", names: Sequence[str], parent
     ``names``, ``parents`` (parent names, None for roots), ``rest`` ``(N, 4, 4)``
     (``bone.matrix_local``, roll included) and ``connected`` describe the armature;
     ``rest_joints`` are the model's joints at rest in armature space (from
-    :func:`core.bonemap.rest_joints`).  The chain holds the mapped bones, the root
-    drive's bone and every ancestor of theirs (passive), parents first.  Each
-    mapped bone is twisted by the same reference segment as in the generated rig
-    (its first child segment, else its parent: the shoulder line for the spine,
-    the bend plane for a limb).
+    :func:`core.rigging.bonemap.rest_joints`).  The chain holds the mapped bones, the root
+    drive's bone and every ancestor of theirs (passive), parents first.  A bone mapped to a
+    segment points along it, twisted by the same reference as in the generated rig (its first
+    child segment, else its parent: the shoulder line for the spine, the bend plane for a limb);
+    a bone mapped to a frame part (head, clavicle, foot: :mod:`core.rigging.body`) turns with its
+    frame; a chain of bones mapped to one part shares the turn; a bone of a part without
+    keypoints (a hand) keeps its rest pose relative to its parent.
     """
+    parts = body_parts.body(model)
     index = {name: i for i, name in enumerate(names)}
     bone_map.check_bones(names, "the armature")
     parent_of = {name: parent for name, parent in zip(names, parents)}
@@ -331,10 +338,18 @@ def mapped_chain(model: Model, bone_map: "BoneMap", names: Sequence[str], parent
         depth[bone] = d
     order = sorted(wanted, key=lambda b: (depth[b], index[b]))
     where = {b: i for i, b in enumerate(order)}
-    segment_of = {bone: seg for seg, bone in bone_map.bones.items()}
+    member: dict[str, tuple[str, int, int]] = {}     # bone -> (part, its place in the chain, chain length)
+    for part, first in bone_map.bones.items():
+        bones = (first,) + tuple(bone_map.chains.get(part, ()))
+        for k, bone in enumerate(bones):
+            if k and parent_of.get(bone) != bones[k - 1]:
+                raise InputError(f"the bones of part '{part}' must each be a child of the one before: "
+                                 f"'{bone}' is not a child of '{bones[k - 1]}'")
+            member[bone] = (part, k, len(bones))
     count = len(order)
     mode = np.full(count, PASSIVE, dtype=np.intp)
-    head, tail, ref_a, ref_b, anchor = (np.full(count, -1, dtype=np.intp) for _ in range(5))
+    head, tail, ref_a, ref_b, anchor, lead = (np.full(count, -1, dtype=np.intp) for _ in range(6))
+    share = np.ones(count)
     rest_ref, rest_dir, offset = np.zeros((count, 3)), np.zeros((count, 3)), np.zeros((count, 3))
     rest = np.asarray(rest, float)
     chain_rest = np.array([rest[index[b]] for b in order]).reshape(count, 4, 4)
@@ -345,19 +360,44 @@ def mapped_chain(model: Model, bone_map: "BoneMap", names: Sequence[str], parent
                              f"of the segments that end there")
         return np.asarray(rest_joints[name], float)
 
+    def frame_word(word: str, why: str) -> np.ndarray:
+        roles = parts.roles
+        up = joint(roles["shoulder_center"], why) - joint(roles["hip_center"], why)
+        left = joint(roles["left_hip"], why) - joint(roles["right_hip"], why)
+        return body_parts.body_frame(up, left)[word]
+
+    def rest_pair(pair: tuple[str, str], word: str, why: str) -> np.ndarray:
+        if word != "rig":
+            return frame_word(word, why)
+        return joint(pair[1], why) - joint(pair[0], why)
+
+    first_of: dict[str, str] = {part: bone for part, bone in bone_map.bones.items()}
     for i, bone in enumerate(order):
-        if bone in segment_of:
-            seg = model.segment(segment_of[bone])
-            mode[i], head[i], tail[i] = POINT, model.joint_index(seg.a), model.joint_index(seg.b)
-            anchor[i] = head[i]
-            if seg.a in rest_joints:
-                offset[i] = chain_rest[i, :3, 3] - np.asarray(rest_joints[seg.a], float)
-            other = _secondary_segment(model, seg.name)
-            if other >= 0:
-                o = model.tree[other]
-                if o.a in rest_joints and o.b in rest_joints:
-                    ref_a[i], ref_b[i] = model.joint_index(o.a), model.joint_index(o.b)
-                    rest_ref[i] = np.asarray(rest_joints[o.b], float) - np.asarray(rest_joints[o.a], float)
+        if bone in member:
+            name, k, n = member[bone]
+            part = parts.parts[name]
+            why = f"bone '{bone}' ({name})"
+            if part.kind == body_parts.REST:
+                continue
+            if k:
+                mode[i], lead[i], share[i] = FOLLOW, where[first_of[name]], 1.0 / n
+                continue
+            head[i], tail[i] = parts.joint_index(part.a), parts.joint_index(part.b)
+            if part.ref is not None:
+                ref_a[i], ref_b[i] = parts.joint_index(part.ref[0]), parts.joint_index(part.ref[1])
+            if part.kind == body_parts.POINT and n == 1:
+                mode[i], anchor[i] = POINT, head[i]
+                if part.a in rest_joints:
+                    offset[i] = chain_rest[i, :3, 3] - np.asarray(rest_joints[part.a], float)
+                if part.ref is None or part.ref[0] not in rest_joints or part.ref[1] not in rest_joints:
+                    ref_a[i] = ref_b[i] = -1
+                else:
+                    rest_ref[i] = np.asarray(rest_joints[part.ref[1]], float) - np.asarray(rest_joints[part.ref[0]], float)
+                continue
+            mode[i], share[i] = FRAME, 1.0 / n
+            rest_dir[i] = rest_pair((part.a, part.b), part.rest, why)
+            if part.ref is not None:
+                rest_ref[i] = rest_pair(part.ref, part.rest_ref, why)
         elif bone_map.root is not None and bone == bone_map.root.bone:
             drive = bone_map.root
             why = f"root bone '{bone}'"
@@ -370,5 +410,7 @@ def mapped_chain(model: Model, bone_map: "BoneMap", names: Sequence[str], parent
             offset[i] = chain_rest[i, :3, 3] - joint(drive.joint, why)
     conn = np.array([bool(connected[index[b]]) and parent_of.get(b) is not None for b in order], dtype=bool)
     parent = np.array([where[parent_of[b]] if parent_of.get(b) is not None else -1 for b in order], dtype=np.intp)
+    derived = tuple((model.joint_index(p), model.joint_index(q)) for p, q in parts.derived.values())
     return Chain(tuple(order), parent, chain_rest, head, tail, ref_a, ref_b, rest_ref, conn,
-                 mode=mode, offset=offset, anchor=anchor, rest_dir=rest_dir)
+                 mode=mode, offset=offset, anchor=anchor, rest_dir=rest_dir, lead=lead, share=share,
+                 derived=derived)
