@@ -61,7 +61,7 @@ def _parser() -> argparse.ArgumentParser:
     batch.add_argument("--on-error", default="stop", choices=["stop", "skip"],
                        help="a malformed keypoint file stops the batch (default) or is skipped")
     batch.add_argument("--no-root-motion", action="store_true", help="keep the root in place")
-    batch.add_argument("--ground", action="store_true", help="keep the lowest joint on z = 0")
+    batch.add_argument("--ground", action="store_true", help="keep the rig's lowest bone (a foot, a toe) on z = 0")
     batch.add_argument("--out", required=True, metavar="OUT.blend", help="save the scene here")
     batch.add_argument("--bvh", default=None, metavar="OUT.bvh", help="also export BVH (Blender's exporter)")
     batch.add_argument("--fbx", default=None, metavar="OUT.fbx", help="also export FBX (Blender's exporter)")

@@ -195,7 +195,7 @@ class PHOTOPOSE_PG_figure(bpy.types.PropertyGroup):
     root_motion: BoolProperty(name="Root Motion", default=True,
                               description="The rig's root follows the pelvis across the photo plane")
     ground: BoolProperty(name="Keep on Ground", default=False,
-                         description="Move the rig up or down so its lowest joint stays on the ground (z = 0)")
+                         description="Move the rig up or down so its lowest bone (a foot, a toe) stays on the ground (z = 0)")
 
 
 class PHOTOPOSE_PG_settings(bpy.types.PropertyGroup):

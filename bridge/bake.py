@@ -91,12 +91,24 @@ def chain_of(rig: bpy.types.Object, model: Model, bone_map: Any = None) -> posin
     return posing.model_chain(model, rest, rest_joints, connected)
 
 
+def _lowest(rig: bpy.types.Object, chain: posing.Chain, quats: np.ndarray, locs: np.ndarray) -> np.ndarray:
+    """The world height ``(F,)`` of the lowest bone head or tail of the posed chain."""
+    mats = posing.pose_matrices(chain, quats, locs)
+    lengths = np.array([rig.data.bones[name].length for name in chain.names])
+    points = np.concatenate([mats[..., :3, 3], mats[..., :3, 3] + mats[..., :3, 1] * lengths[None, :, None]], 1)
+    to_world = np.array(rig.matrix_world)
+    return (points @ to_world[:3, :3].T + to_world[:3, 3])[..., 2].min(axis=1)
+
+
 def bake_steps(rig: bpy.types.Object, model: Model, frames: np.ndarray, world: np.ndarray,
-               smooth: float = 0.0, bone_map: Any = None) -> Iterator[tuple[str, int, int]]:
+               smooth: float = 0.0, bone_map: Any = None, ground: float | None = None
+               ) -> Iterator[tuple[str, int, int]]:
     """Generator: pose ``rig`` at scene ``frames`` from world targets ``(F, J, 3)`` and key it.
 
     With a ``bone_map`` any armature is driven: its mapped and root bones are keyed,
     the bones between them are set to their rest pose relative to their parents.
+    With ``ground`` the whole pose moves up or down, frame by frame, so that the rig's lowest
+    bone (a foot or toe at rest, the character's own lengths) touches that height.
     Yields ``(stage, done, total)``; the scene changes only in the last step.
     Returns the number of keys written.
     """
@@ -110,6 +122,10 @@ def bake_steps(rig: bpy.types.Object, model: Model, frames: np.ndarray, world: n
     local = world @ inverse[:3, :3].T + inverse[:3, 3]
     yield "pose", 0, len(frames)
     quats, locs = posing.solve(chain, local)
+    if ground is not None:      # translating every target translates the pose: solve once more
+        lift = ground - _lowest(rig, chain, quats, locs)
+        local = local + (lift[:, None, None] * inverse[:3, 2][None, None, :])
+        quats, locs = posing.solve(chain, local)
     quats = posing.continuous(quats)
     yield "pose", len(frames), len(frames)
     curves, columns = [], []
@@ -140,9 +156,9 @@ def bake_steps(rig: bpy.types.Object, model: Model, frames: np.ndarray, world: n
 
 
 def bake(rig: bpy.types.Object, model: Model, frames: np.ndarray, world: np.ndarray,
-         smooth: float = 0.0, bone_map: Any = None) -> int:
+         smooth: float = 0.0, bone_map: Any = None, ground: float | None = None) -> int:
     """:func:`bake_steps` run to the end."""
-    return run(bake_steps(rig, model, frames, world, smooth, bone_map))
+    return run(bake_steps(rig, model, frames, world, smooth, bone_map, ground))
 
 
 # ------------------------------------------------------------------ the series pipeline
@@ -236,7 +252,7 @@ def bake_solved(context: bpy.types.Context, settings: SeriesSettings, result: Se
         stage = replace(stage, photo=photo, depth=single.depth(photo, model, s_ref))
     world = targets(model, result, stage)
     frames = settings.scene_frames(result.frames)
-    keys = bake(rig, model, frames, world, settings.smooth, settings.bone_map)
+    keys = bake(rig, model, frames, world, settings.smooth, settings.bone_map, stage.ground)
     warnings = tuple(bonemap_io.warnings(rig, settings.bone_map)) if settings.bone_map is not None else ()
     if fig is not None:
         series.write_series(fig, result)

@@ -114,6 +114,26 @@ def chain(rig: bpy.types.Object, model: Model, bone_map: bonemap.BoneMap) -> pos
     return posing.mapped_chain(model, bone_map, names, parents, rest, connected, rest_joints(rig, model, bone_map))
 
 
+def posed_joints(rig: bpy.types.Object, model: Model, bone_map: bonemap.BoneMap | None = None
+                 ) -> dict[str, np.ndarray]:
+    """World positions of the model's joints on the posed (evaluated) ``rig``, read from its bones
+    as :func:`core.rigging.bonemap.rest_joints` reads the rest pose: through ``bone_map`` (default:
+    the rig's own map, for a generated humanoid), or one bone per segment for a per-segment rig."""
+    bone_map = bone_map if bone_map is not None else rig_io.own_map(rig, model)
+    to_world = rig.matrix_world
+    pose_bones = rig.pose.bones
+    if bone_map is None:
+        out: dict[str, np.ndarray] = {}
+        for seg in model.tree:
+            pb = pose_bones[seg.name]
+            out[seg.a], out[seg.b] = np.array(to_world @ pb.head), np.array(to_world @ pb.tail)
+        return out
+    names = bone_map.all_bones()
+    heads = {n: np.array(to_world @ pose_bones[n].head) for n in names}
+    tails = {n: np.array(to_world @ pose_bones[n].tail) for n in names}
+    return bonemap.rest_joints(model, bone_map, heads, tails)
+
+
 def rig_height(rig: bpy.types.Object, model: Model, bone_map: bonemap.BoneMap) -> float:
     """The character's height in metres for the model (object scale included): the model's height
     times the rig's size per model unit (:func:`core.rigging.bonemap.rig_scale`).  It sizes the

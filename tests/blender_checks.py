@@ -10,6 +10,12 @@ import pytest
 import core
 
 
+#: The generated humanoid keyed from taylor_human: a quaternion for each driven bone (hips, spine,
+#: two clavicles, four arm and four leg bones) and a location for the unconnected hips and thighs;
+#: the head, neck, hands, feet and toes have no keypoints and stay at rest, unkeyed.
+HUMANOID_CURVES = 12 * 4 + 3 * 3
+
+
 def check_single_photo(r: dict) -> None:
     """The assertions on ``tests/blender/e2e_single_photo.py``'s report (any Blender build)."""
     model = core.load_model("taylor_human")
@@ -47,7 +53,8 @@ def check_single_photo(r: dict) -> None:
     assert r["from_height"][0] == ["FINISHED"] and r["s_from_height"] == pytest.approx(900.0 / 70, rel=1e-6)
     assert r["too_short"][0] == ["ERROR"] and "below s_min" in r["too_short"][1]
     assert r["s_after_too_short"] == pytest.approx(r["s_from_height"])      # left as it was
-    assert "create the rig again" in r["edited_status"] and r["edited_solve_matches"]
+    # an edited length changes the reconstruction, not the rig: it is posed by direction
+    assert r["edited_status"] == "" and r["edited_solve_matches"] and r["edited_direction_deg"] < 0.01
     assert r["restored_status"] == ""
     assert r["solve_scale"][0] == ["FINISHED"]
     assert r["solved_s"] == pytest.approx(6.0, rel=1e-3)           # the sample's true scale
@@ -58,7 +65,7 @@ def check_single_photo(r: dict) -> None:
     assert r["bad_model"][0] == ["ERROR"] and "'c'" in r["bad_model"][1] and r["bad_model_unchanged"]
     assert r["load_model"][0] == ["FINISHED"] and r["custom_lengths"] == [17.0, 15.0, 17.0]
     assert r["import_custom"][0] == ["FINISHED"]
-    assert "long_arms" in r["custom_rig_mismatch_status"] and "create a new rig" in r["custom_rig_mismatch_status"]
+    assert r["custom_rig_status"] == "" and r["custom_direction_deg"] < 0.01, r["custom_rig_status"]
     assert r["panel"]["ok"], r["panel"]
     # the near-end list shows each segment's confidence (as the core computes it) and what to check first
     conf = r["confidence"]
@@ -94,11 +101,19 @@ def check_series(r: dict) -> None:
     assert f"{r['flagged_frames']} frames flagged ({r['uncertain_frames']} with near ends to check)" \
         in r["batch_summary"], r["batch_summary"]
     assert 0 < r["uncertain_frames"] <= r["flagged_frames"]
-    assert r["curves"] == 11 * 4 + 15   # a quaternion per bone; location for the 5 unconnected bones
+    assert r["curves"] == HUMANOID_CURVES
     assert r["keys_per_curve"] == [48] and r["key_frames"] == [1.0, 48.0] and r["fps"] == 24
     assert r["direction_error_deg"] < 0.05          # float32 keys; the solve itself is exact
     assert r["worst_quaternion_dot"] >= 0.0         # sign-continuous
     assert r["bvh_frames"] == 48 and r["bvh_vs_rig_deg"] < 0.05   # the BVH carries the rig's motion
+    # a conventional hierarchy for retargeting: one root at the hips, position channels there only
+    assert r["bvh_root"] == "hips" and r["bvh_roots"] == 1 and r["bvh_position_channels"] == ["hips"]
+    parents = r["bvh_parents"]
+    for child, parent in (("spine", "hips"), ("neck", "spine"), ("head", "neck"), ("left_clavicle", "spine"),
+                          ("left_upper_arm", "left_clavicle"), ("left_hand", "left_forearm"),
+                          ("left_thigh", "hips"), ("left_foreleg", "left_thigh"), ("left_foot", "left_foreleg"),
+                          ("left_toes", "left_foot"), ("right_toes", "right_foot")):
+        assert parents[child] == parent, (child, parents.get(child))
     assert r["inferred"] == ["left_elbow"]          # the sample's one undetected keypoint
     assert r["rms_cm"] < 12.0 and r["near_accuracy"] > 0.6
     v = r["variants"]

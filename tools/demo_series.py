@@ -43,6 +43,7 @@ from bench import evaluate  # noqa: E402  (the repository's evaluation code: not
 keypoints = submodule("core.keypoints")
 core_series = submodule("core.series.sequence")
 bake = submodule("bridge.bake")
+bonemap_io = submodule("bridge.bonemap")
 model = submodule("core.model").load_model("taylor_human")
 
 # ------------------------------------------------------------------ 1. the batch command
@@ -70,12 +71,8 @@ frames = scene.frame_start + (result.frames - result.frames[0])
 def rig_joints(frame: int) -> np.ndarray:
     """World positions of the model's joints on the keyed rig at ``frame``."""
     scene.frame_set(int(frame))
-    out_j = np.zeros((len(model.joints), 3))
-    for k, seg in enumerate(model.tree):
-        pb = rig.pose.bones[seg.name]
-        out_j[model.seg_a[k]] = np.array(rig.matrix_world @ pb.head)
-        out_j[model.seg_b[k]] = np.array(rig.matrix_world @ pb.tail)
-    return out_j
+    joints = bonemap_io.posed_joints(rig, model)     # read from the humanoid's bones
+    return np.array([joints[name] for name in model.joints])
 
 
 observed = [model.joint_index(n) for n in model.observed]

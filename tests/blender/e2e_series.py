@@ -44,6 +44,7 @@ keypoints = submodule("core.keypoints")
 sys.path.insert(0, os.path.join(os.path.dirname(os.path.abspath(__file__)), os.pardir, os.pardir))
 from bench import bvh as bvh_io, evaluate  # noqa: E402  (the repository's evaluation code: not in the zip)
 posing = submodule("core.rigging.posing")
+bonemap_io = submodule("bridge.bonemap")
 model = core_model.load_model("taylor_human")
 truth = json.load(open(os.path.join(sample_dir, "truth.json")))
 files = sorted(glob.glob(os.path.join(sample_dir, "*_keypoints.json")))
@@ -64,9 +65,9 @@ def bone_direction_error(rig, frames, result, every=6) -> float:
     world = bake.targets(model, result, stage)
     for i in range(0, len(frames), every):
         bpy.context.scene.frame_set(int(frames[i]))
+        joints = bonemap_io.posed_joints(rig, model)    # read from the humanoid's bones
         for k, seg in enumerate(model.tree):
-            pb = rig.pose.bones[seg.name]
-            got = np.array((rig.matrix_world @ pb.tail) - (rig.matrix_world @ pb.head))
+            got = joints[seg.b] - joints[seg.a]
             want = world[i, model.seg_b[k]] - world[i, model.seg_a[k]]
             c = float(got @ want / np.linalg.norm(got) / np.linalg.norm(want))
             worst = max(worst, float(np.degrees(np.arccos(np.clip(c, -1, 1)))))
@@ -92,25 +93,35 @@ report["keys_per_curve"] = sorted({len(v) for v in keys.values()})
 report["key_frames"] = [min(min(v) for v in keys.values()), max(max(v) for v in keys.values())]
 report["fps"] = bpy.context.scene.render.fps
 
-# the exported BVH says what the rig does: hip angles (rotation- and scale-free) at a few frames
+# the exported BVH says what the rig does: angles between bone directions (free of the file's axes,
+# units and of the translations it leaves out) at a few frames, read back by the project's reader
 motion = bvh_io.read_bvh(bvh)
+BONES = {"left_thigh": "left_foreleg", "right_thigh": "right_foreleg", "left_foreleg": "left_foot",
+         "spine": "neck", "left_upper_arm": "left_forearm", "left_forearm": "left_hand"}
+PAIRS = [("left_thigh", "right_thigh"), ("left_thigh", "spine"), ("left_upper_arm", "spine"),
+         ("left_thigh", "left_foreleg"), ("left_upper_arm", "left_forearm")]
 
 
-def hip_angle(lhip, knee, rhip):
-    a, b = knee - lhip, rhip - lhip
+def angle(a, b):
     return float(np.degrees(np.arctan2(np.linalg.norm(np.cross(a, b)), a @ b)))
 
 
 worst_bvh = 0.0
 for frame in (1, 13, 30):
     p = motion.positions[frame - 1]
-    from_bvh = hip_angle(p[motion.index("left_thigh")], p[motion.index("left_foreleg")], p[motion.index("right_thigh")])
+    in_file = {k: p[motion.index(v)] - p[motion.index(k)] for k, v in BONES.items()}
     bpy.context.scene.frame_set(frame)
     pb = rig.pose.bones
-    from_rig = hip_angle(*(np.array(rig.matrix_world @ pb[n].head) for n in ("left_thigh", "left_foreleg", "right_thigh")))
-    worst_bvh = max(worst_bvh, abs(from_bvh - from_rig))
+    in_rig = {k: np.array(rig.matrix_world @ pb[v].head) - np.array(rig.matrix_world @ pb[k].head)
+              for k, v in BONES.items()}
+    worst_bvh = max(worst_bvh, *(abs(angle(in_file[a], in_file[b]) - angle(in_rig[a], in_rig[b])) for a, b in PAIRS))
 report["bvh_frames"] = motion.frames
 report["bvh_vs_rig_deg"] = worst_bvh
+report["bvh_root"] = motion.names[0]
+report["bvh_roots"] = sum(1 for q in motion.parents if q < 0)
+report["bvh_position_channels"] = [motion.names[j] for j, ch in enumerate(motion.channels)
+                                   if any(c.endswith("position") for c in ch)]
+report["bvh_parents"] = {n: (motion.names[q] if q >= 0 else None) for n, q in zip(motion.names, motion.parents)}
 
 loaded = keypoints.load(sample_dir, model=model, min_confidence=0.1)
 result = core_series.reconstruct_series(model, loaded.points, loaded.frames)
@@ -119,8 +130,7 @@ report["direction_error_deg"] = bone_direction_error(rig, frames, result)
 # quaternion keys are sign-continuous
 curves = anim.keys(rig)
 worst_dot = 1.0
-for seg in model.tree:
-    path = f'pose.bones["{seg.name}"].rotation_quaternion'
+for path in sorted({p for p, _ in curves if p.endswith(".rotation_quaternion")}):
     q = np.stack([curves[(path, i)][:, 1] for i in range(4)], -1)
     worst_dot = min(worst_dot, float((q[1:] * q[:-1]).sum(-1).min()))
 report["worst_quaternion_dot"] = worst_dot
@@ -147,8 +157,8 @@ def lowest_and_root(rig, frames_):
         bpy.context.scene.frame_set(int(frame))
         points = [rig.matrix_world @ pb.head for pb in rig.pose.bones] + [rig.matrix_world @ pb.tail for pb in rig.pose.bones]
         low.append(min(p.z for p in points))
-        spine = rig.pose.bones["spine"]
-        root.append(list(rig.matrix_world @ spine.head))
+        hips = rig.pose.bones["hips"]
+        root.append(list(rig.matrix_world @ hips.head))
     return np.array(low), np.array(root)
 
 

@@ -21,6 +21,7 @@ harness.isolate(os.path.join(work, "user"))
 import bpy  # noqa: E402
 import numpy as np  # noqa: E402
 from bpy_extras.object_utils import world_to_camera_view  # noqa: E402
+from mathutils import Vector  # noqa: E402
 
 out: dict = {"blender": bpy.app.version_string, "install": harness.install(zip_path, os.path.join(work, "user"))}
 core_model = harness.submodule("core.model")
@@ -128,12 +129,7 @@ rig = fig.rig
 
 def rig_joints():
     bpy.context.view_layer.update()
-    joints = {}
-    for seg in model.tree:
-        bone = rig.pose.bones[seg.name]
-        joints[seg.a] = rig.matrix_world @ bone.head
-        joints[seg.b] = rig.matrix_world @ bone.tail
-    return joints
+    return {k: Vector(v) for k, v in harness.submodule("bridge.bonemap").posed_joints(rig, model).items()}
 
 
 def compare(s: float):
@@ -184,6 +180,12 @@ in_scene = single.solve(fig)
 result = core_rec.reconstruct(core_edited, pixels, s=float(in_scene.s[0]),  # s just above s_min: same s
                               near=np.array([i.near_b for i in fig.segments]))
 out["edited_solve_matches"] = bool(np.allclose(in_scene.joints, result.joints, atol=1e-3))  # float32 markers
+# the rig keeps its bone lengths and is posed by direction: the edited forearm points as solved
+_, targets = single.world_targets(fig)
+posed = rig_joints()
+want, got = np.array(targets["left_hand"] - targets["left_elbow"]), np.array(posed["left_hand"] - posed["left_elbow"])
+out["edited_direction_deg"] = float(np.degrees(np.arctan2(np.linalg.norm(np.cross(want, got)), want @ got)))
+out["edited_bone_length"] = float(np.linalg.norm(got))
 item.length = 14.0
 out["restored_status"] = fig.status
 
@@ -238,7 +240,7 @@ out["reload"] = {
     "markers": sorted(photo_io.markers(fig.photo)) if fig.photo else [],
     "near": [item.near_b for item in fig.segments] == near_saved,
     "s": abs(fig.s - s_saved) < 1e-12,
-    "rig": fig.rig is not None and len(fig.rig.pose.bones) == len(model.tree),
+    "rig": fig.rig is not None and "hips" in fig.rig.pose.bones and fig.rig.get("photo_pose_layout") == "humanoid",
 }
 rig = fig.rig
 out["after_reload"] = compare(fig.s)
@@ -279,7 +281,15 @@ keypoints["model"] = "long_arms"
 custom_keypoints = os.path.join(work, "long_arms_points.json")
 json.dump(keypoints, open(custom_keypoints, "w"))
 out["import_custom"] = call(bpy.ops.photo_pose.import_keypoints, filepath=custom_keypoints)
-out["custom_rig_mismatch_status"] = fig.status
+out["custom_rig_status"] = fig.status
+# the humanoid made for taylor_human follows any human model by direction (its lengths stay its own)
+_, targets = single.world_targets(fig)
+posed = rig_joints()
+worst = 0.0
+for a, b in (("left_elbow", "left_hand"), ("right_shoulder", "right_elbow"), ("left_hip", "left_knee")):
+    want, got = np.array(targets[b] - targets[a]), np.array(posed[b] - posed[a])
+    worst = max(worst, float(np.degrees(np.arctan2(np.linalg.norm(np.cross(want, got)), want @ got))))
+out["custom_direction_deg"] = worst
 
 # The user deletes the rig: everything else keeps working.
 bpy.data.objects.remove(fig.rig)

@@ -53,7 +53,7 @@ from pathlib import Path
 
 import pytest
 
-from blender_checks import check_single_photo
+from blender_checks import HUMANOID_CURVES, check_single_photo
 from helpers import ROOT
 
 SAMPLE = ROOT / "samples" / "taylor_pose.json"
@@ -338,7 +338,7 @@ def test_real_blender_batch_command(runner, built_zip, request):
     assert saved["rig_type"] == "ARMATURE" and saved["rig_in_scene"], saved
     assert saved["armatures"] == ["PhotoPoseRig"], saved
     assert saved["slotted"] == (tuple(int(v) for v in saved["blender"].split(".")[:2]) >= (4, 4)), saved
-    assert saved["curves"] == 11 * 4 + 15, saved  # a quaternion per bone; location for the 5 unconnected bones
+    assert saved["curves"] == HUMANOID_CURVES, saved
     assert saved["keys_per_curve"] == [48], saved
     assert saved["key_frames"] == [1.0, 48.0] and saved["integer_frames"], saved
     assert saved["distinct_key_frames"] == 48, saved
@@ -541,7 +541,7 @@ def test_real_blender_series_ui(runner, built_zip, request):
     assert baked["waited"] and baked["operator"]["idname"] == "photo_pose.bake_series", baked["operator"]
     assert baked["rig"] is not None and baked["rig_type"] == "ARMATURE" and baked["rig_in_scene"]
     assert baked["slotted"] == (version >= (4, 4))
-    assert baked["curves"] == 11 * 4 + 15, baked["curves"]  # a quaternion per bone; location for 5 bones
+    assert baked["curves"] == HUMANOID_CURVES, baked["curves"]
     assert baked["keys_per_curve"] == [48], baked["keys_per_curve"]
     assert baked["key_frames"] == [float(f) for f in range(1, 49)]
     assert len(baked["flags"]) >= 1 and baked["modal"] == []
