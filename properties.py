@@ -94,12 +94,13 @@ def _get_s(self):
 
 def _set_s(self, value):
     low = figure.s_min(self)
-    if value < low:
-        value = low
+    # the property is float32: s_min read back and written again is a rounding below it, not the
+    # user asking for less
+    if value < low * (1 - 1e-6):
         self.status = f"s cannot go below s_min = {low:.4g} (set by segment '{figure.limiting(self) or '?'}')"
     else:
         self.status = ""
-    self[figure.S_VALUE] = value
+    self[figure.S_VALUE] = max(value, low)
 
 
 def _on_s(self, context):

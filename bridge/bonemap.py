@@ -131,7 +131,7 @@ def posed_joints(rig: bpy.types.Object, model: Model, bone_map: bonemap.BoneMap 
     names = bone_map.all_bones()
     heads = {n: np.array(to_world @ pose_bones[n].head) for n in names}
     tails = {n: np.array(to_world @ pose_bones[n].tail) for n in names}
-    return bonemap.rest_joints(model, bone_map, heads, tails)
+    return bonemap.rest_joints(model, bone_map, heads, tails, at_rest=False)
 
 
 def rig_height(rig: bpy.types.Object, model: Model, bone_map: bonemap.BoneMap) -> float:
@@ -178,19 +178,29 @@ def write_pose(rig: bpy.types.Object, chain_: posing.Chain, quats: np.ndarray, l
 
 
 def use_fk(rig: bpy.types.Object, bone_map: bonemap.BoneMap) -> list[str]:
-    """A generated Rigify rig's limbs follow their FK controls only with ``IK_FK`` = 1 on the
-    limb's ``*_parent`` bone (Rigify's default is 0, IK): set it where an FK control is mapped.
-    Returns the bones switched."""
+    """A generated Rigify rig's controls follow their parents only when Rigify's switches say so:
+    a limb follows its FK controls with ``IK_FK`` = 1 on the limb's ``*_parent`` bone (Rigify's
+    default is 0, IK); the head and neck turn with the spine with the torso's ``head_follow``
+    and ``neck_follow`` = 1 (defaults 0 and 0.5: the head keeps the torso's rotation whatever
+    the spine does).  Set them where the bones they govern are driven.  Returns the switches
+    set."""
     switched = []
     pose_bones = rig.pose.bones
-    for bone in bone_map.bones.values():
-        if not bone or "_fk." not in bone:
+
+    def switch(bone: Any, key: str) -> None:
+        if bone is not None and key in bone.keys() and bone[key] != 1.0:
+            bone[key] = 1.0
+            switched.append(f"{bone.name}[{key}]")
+
+    for bone in bone_map.all_bones():
+        if "_fk." not in bone:
             continue
         base, side = bone.rsplit("_fk.", 1)
-        parent = pose_bones.get(f"{base}_parent.{side}")
-        if parent is not None and "IK_FK" in parent.keys() and parent["IK_FK"] != 1.0:
-            parent["IK_FK"] = 1.0
-            switched.append(parent.name)
+        switch(pose_bones.get(f"{base}_parent.{side}"), "IK_FK")
+    if bone_map.root is not None and "head" in bone_map.all_bones():
+        torso = pose_bones.get(bone_map.root.bone)
+        switch(torso, "head_follow")
+        switch(torso, "neck_follow")
     if switched:
         rig.update_tag()
     return switched

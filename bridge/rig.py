@@ -46,6 +46,11 @@ def _rest_direction(model: Model, k: int) -> Vector:
                 return Vector(_WORLD["left"])
             if (seg.a, seg.b) == (left, right):
                 return Vector(_WORLD["right"])
+        for right, left in prior.left:   # half girdles from a centre joint (OpenPose's neck -> shoulder)
+            if seg.b == left and seg.a != right:
+                return Vector(_WORLD["left"])
+            if seg.b == right and seg.a != left:
+                return Vector(_WORLD["right"])
     return Vector(_WORLD["down"])
 
 

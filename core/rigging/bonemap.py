@@ -198,6 +198,8 @@ class Detection:
             text += f"; no bone found for {', '.join(self.unmapped)}"
         if self.at_rest:
             text += f"; {', '.join(self.at_rest)} kept at rest ({self.rest_why or 'no keypoints'})"
+        for note in self.notes:
+            text += f"; {note}"
         if self.references:
             shown = self.references if len(self.references) <= 4 else self.references[:3] + (
                 f"{len(self.references) - 3} more",)
@@ -361,7 +363,8 @@ def detect(model: Model, bones: Sequence[str], parents: Sequence[str | None] | N
     candidates.append(_common(model, bones, parents))
     best = max(candidates, key=lambda m: (len(m.all_bones()), -candidates.index(m)))
     data = family(best.family)
-    expected = body.expected(model, data.get("references", []))
+    kept = tuple(p for p in data.get("kept", []) if p in body.body(model).parts)
+    expected = tuple(p for p in body.expected(model, data.get("references", [])) if p not in kept)
     references = tuple(p for p in body.body(model).parts
                        if p not in expected and p not in best.bones and body.body(model).parts[p].kind == body.POINT)
     unmapped = tuple(p for p in expected if p not in best.bones)
@@ -369,18 +372,24 @@ def detect(model: Model, bones: Sequence[str], parents: Sequence[str | None] | N
     at_rest = tuple(p for p in best.bones if parts[p].kind == body.REST)
     why = "; ".join(sorted({parts[p].why for p in at_rest if parts[p].why}))
     notes = () if best.root is not None or best.family == "generated" else ("no root bone found",)
+    if kept:
+        notes += (f"{', '.join(kept)} kept at rest: {data.get('kept_why', 'this rig family drives them otherwise')}",)
     return Detection(best, best.family, unmapped, references, notes, at_rest, why)
 
 
 # ------------------------------------------------------------------ the rig's rest joints and size
 def rest_joints(model: Model, bone_map: BoneMap, heads: Mapping[str, np.ndarray],
-                tails: Mapping[str, np.ndarray]) -> dict[str, np.ndarray]:
+                tails: Mapping[str, np.ndarray], at_rest: bool = True) -> dict[str, np.ndarray]:
     """Rest positions of the model's joints read from mapped bones (armature space).
 
     A segment's bones give its ``a`` joint (the first bone's head) and its ``b`` joint (the
     last bone's tail); then a foot's bones give the ankle (head) and the toe keypoint (the toe
-    bone's tail, else the foot bone's); a midpoint is the middle of its pair; a joint no mapped
-    bone reaches is left out.
+    bone's tail, else the foot bone's); a midpoint is the middle of its pair, and so is a human
+    layout's observed hip centre (``mid_hip``: a spine bone starting above the pelvis, as Rigify's
+    ``spine.001`` does, does not place it) and, ``at_rest``, its observed shoulder centre
+    (``neck``: a rig's spine may end above the shoulders).  Read from a posed rig (not
+    ``at_rest``), the root joint is the root bone's head and the shoulder centre where the spine
+    ends, as posing put them.  A joint no mapped bone reaches is left out.
     """
     out: dict[str, np.ndarray] = {}
     parts = body.body(model).parts
@@ -399,6 +408,16 @@ def rest_joints(model: Model, bone_map: BoneMap, heads: Mapping[str, np.ndarray]
         out.setdefault(foot.a, np.asarray(heads[bone_map.bones[f"{side}_foot"]], float))
         tip = bone_map.bones.get(f"{side}_toes", bone_map.bones[f"{side}_foot"])
         out.setdefault(foot.b, np.asarray(tails[tip], float))
+    roles = body.body(model).roles
+    centres = [("hip_center", ("right_hip", "left_hip"))]
+    if at_rest:
+        centres.append(("shoulder_center", ("right_shoulder", "left_shoulder")))
+    elif bone_map.root is not None and bone_map.root.bone in heads:   # posed: the root bone carries it
+        out[bone_map.root.joint] = np.asarray(heads[bone_map.root.bone], float)
+        centres = [c for c in centres if roles.get(c[0]) != bone_map.root.joint]
+    for centre, (right, left) in centres:
+        if centre in roles and roles[centre] not in model.midpoints and roles[right] in out and roles[left] in out:
+            out[roles[centre]] = (out[roles[right]] + out[roles[left]]) / 2
     changed = True
     while changed:
         changed = False

@@ -1,12 +1,18 @@
-"""Driving other armatures through bone maps, in Blender (bpy as a module or ``blender -b --python``).
+"""Driving characters through bone maps, in Blender (bpy as a module or ``blender -b --python``).
 
-``e2e_bonemap.py ZIP WORK_DIR SAMPLE.json WALK_DIR``.  Rigs: Rigify's human metarig, a rig
-generated from it by Rigify, a Mixamo-named armature built here (the model's proportions,
-random bone rolls, a clavicle between spine and arm, a turned, scaled and moved object), and the
-extension's own generated rig.  Prints one ``RESULT {json}`` line: what auto-map found, the
-worst bone direction error (degrees) and joint position error (fraction of the height) after
-posing from a photo, map presets round-tripping, a map naming missing bones refused, warnings
-for constraints and non-uniform scale, and a series baked by the batch command with ``--map``.
+``e2e_bonemap.py ZIP WORK_DIR SAMPLE.json WALK_DIR``.  Layouts: ``taylor_human`` (the sample),
+``body25`` (one photo of the walk, with face and feet), and ``coco17`` / ``mediapipe_pose`` (the
+same photo in their joints).  Rigs: the extension's generated humanoid, Rigify's human metarig, a
+rig Rigify generates from it, and Mixamo-named armatures built here (human proportions at 0.5x, 1x
+and 3x a human's size, one with 0.6x legs; random bone rolls, a clavicle, spine and neck chains,
+hands, feet and toes, a turned, scaled and moved object).  Prints one ``RESULT {json}`` line.
+
+Each posed bone is checked on its own terms, against the reconstruction's world targets
+(:func:`bridge.single.world_targets`): a bone of a segment points along it; the last bone of a
+frame part (head, clavicle, foot) or of a chain (spine, neck and head) carries the part's rest
+directions (the rig's own rest joints, or upright for the head) onto the reconstructed ones; a
+part without keypoints keeps its rest pose (identity basis).  Joints read from the posed bones are
+projected through the matched camera onto the markers.
 """
 
 from __future__ import annotations
@@ -28,21 +34,23 @@ harness.isolate(os.path.join(work, "user"))
 import bpy  # noqa: E402
 import addon_utils  # noqa: E402
 import numpy as np  # noqa: E402
+from bpy_extras.object_utils import world_to_camera_view  # noqa: E402
 from mathutils import Vector  # noqa: E402
 
 out: dict = {"blender": bpy.app.version_string, "install": harness.install(zip_path, os.path.join(work, "user"))}
 rig_io = harness.submodule("bridge.rig")
 bonemap_io = harness.submodule("bridge.bonemap")
 core_model = harness.submodule("core.model")
+core_body = harness.submodule("core.rigging.body")
 core_series = harness.submodule("core.series.sequence")
 keypoints = harness.submodule("core.keypoints")
 bake = harness.submodule("bridge.bake")
 single = harness.submodule("bridge.single")
 cli = harness.submodule("cli")
-model = core_model.load_model("taylor_human")
 scene = bpy.context.scene
 settings = scene.photo_pose
 rng = np.random.default_rng(5)
+LAYOUTS = ("taylor_human", "body25", "coco17", "mediapipe_pose")
 
 
 def call(op, **kwargs):
@@ -51,6 +59,11 @@ def call(op, **kwargs):
             return sorted(op(**kwargs)), ""
     except RuntimeError as exc:  # an operator's ERROR report
         return ["ERROR"], str(exc)
+
+
+def angle(a, b) -> float:
+    a, b = np.asarray(a, float), np.asarray(b, float)
+    return math.degrees(math.atan2(float(np.linalg.norm(np.cross(a, b))), float(a @ b)))
 
 
 # ---------------------------------------------------------------- the rigs
@@ -69,26 +82,36 @@ except RuntimeError as exc:
     rigify_rig = None
     out["rigify_generate"] = [str(exc)]
 bpy.ops.object.mode_set(mode="OBJECT")
+HUMAN = core_model.load_model("taylor_human")
 
 
-def build_mixamo(name: str):
-    """A Mixamo-named armature with the model's proportions (built from its rest joints)."""
-    joints = rig_io.rest_positions(model, 1.0)
-    up = Vector((0, 0, 1))
+def build_mixamo(name: str, size: float = 1.0, legs: float = 1.0):
+    """A Mixamo-named armature: human proportions (taylor_human's rest joints) ``size`` times a
+    1 m figure, its legs ``legs`` times as long; spine and neck chains, clavicles, hands, feet."""
+    joints = {k: Vector(v) * size for k, v in rig_io.rest_positions(HUMAN, 1.0).items()}
+    for side in ("left", "right"):     # shorter legs: knees and feet move up toward the hips
+        hip, knee, foot = (joints[f"{side}_{j}"] for j in ("hip", "knee", "foot"))
+        joints[f"{side}_knee"] = hip + (knee - hip) * legs
+        joints[f"{side}_foot"] = joints[f"{side}_knee"] + (foot - knee) * legs
+    up, fwd = Vector((0, 0, 1)), Vector((0, -1, 0))
     hc, sc = joints["hip_center"], joints["shoulder_center"]
     spine = sc - hc
     p = "mixamorig:"
     spec = [("Hips", None, hc, hc + 0.15 * spine, False), ("Spine", "Hips", hc + 0.15 * spine, hc + 0.5 * spine, True),
-            ("Spine1", "Spine", hc + 0.5 * spine, hc + 0.8 * spine, True), ("Spine2", "Spine1", hc + 0.8 * spine, sc, True),
-            ("Neck", "Spine2", sc, sc + 0.05 * up, True), ("Head", "Neck", sc + 0.05 * up, sc + 0.15 * up, True)]
+            ("Spine1", "Spine", hc + 0.5 * spine, hc + 0.8 * spine + 0.01 * size * fwd, True),
+            ("Spine2", "Spine1", hc + 0.8 * spine + 0.01 * size * fwd, sc, True),
+            ("Neck", "Spine2", sc, sc + 0.05 * size * up + 0.01 * size * fwd, True),
+            ("Head", "Neck", sc + 0.05 * size * up + 0.01 * size * fwd, sc + 0.16 * size * up, True)]
     for side, s in (("Left", "left"), ("Right", "right")):
-        spec += [(f"{side}Shoulder", "Spine2", sc + Vector((0, -0.01, -0.02)), joints[f"{s}_shoulder"], False),
+        spec += [(f"{side}Shoulder", "Spine2", sc + size * Vector((0, -0.01, -0.02)), joints[f"{s}_shoulder"], False),
                  (f"{side}Arm", f"{side}Shoulder", joints[f"{s}_shoulder"], joints[f"{s}_elbow"], False),
                  (f"{side}ForeArm", f"{side}Arm", joints[f"{s}_elbow"], joints[f"{s}_hand"], True),
-                 (f"{side}Hand", f"{side}ForeArm", joints[f"{s}_hand"], joints[f"{s}_hand"] - 0.08 * up, True),
+                 (f"{side}Hand", f"{side}ForeArm", joints[f"{s}_hand"], joints[f"{s}_hand"] - 0.08 * size * up, True),
                  (f"{side}UpLeg", "Hips", joints[f"{s}_hip"], joints[f"{s}_knee"], False),
                  (f"{side}Leg", f"{side}UpLeg", joints[f"{s}_knee"], joints[f"{s}_foot"], True),
-                 (f"{side}Foot", f"{side}Leg", joints[f"{s}_foot"], joints[f"{s}_foot"] + Vector((0, -0.1, -0.03)), True)]
+                 (f"{side}Foot", f"{side}Leg", joints[f"{s}_foot"], joints[f"{s}_foot"] + size * Vector((0, -0.1, -0.03)), True),
+                 (f"{side}ToeBase", f"{side}Foot", joints[f"{s}_foot"] + size * Vector((0, -0.1, -0.03)),
+                  joints[f"{s}_foot"] + size * Vector((0, -0.15, -0.03)), True)]
     data = bpy.data.armatures.new(name)
     obj = bpy.data.objects.new(name, data)
     scene.collection.objects.link(obj)
@@ -109,83 +132,156 @@ def build_mixamo(name: str):
 
 
 mixamo = build_mixamo("Knight")
+sized = {"0.5x": build_mixamo("Small", 0.5), "3x": build_mixamo("Giant", 3.0), "0.6x legs": build_mixamo("Stubby", 1.0, 0.6)}
 
-# ---------------------------------------------------------------- a photo with markers
-photo_path = harness.make_photo(os.path.join(work, "photo.png"), 640, 640)
-out["add_photo"] = call(bpy.ops.photo_pose.add_photo, filepath=photo_path)
-out["import"] = call(bpy.ops.photo_pose.import_keypoints, filepath=sample)
-fig = settings.figures[settings.figure_index]
-out["auto_near"] = call(bpy.ops.photo_pose.auto_near_ends)
-out["create_rig"] = call(bpy.ops.photo_pose.create_rig)
-own_rig = fig.rig
+# ---------------------------------------------------------------- keypoints of every layout
+frame = sorted(f for f in os.listdir(walk) if f.endswith("_keypoints.json"))[12]
+body25 = core_model.load_model("body25")
+loaded = keypoints.load(os.path.join(walk, frame), model=body25, min_confidence=0.1)
+walk_points = {name: [float(u), float(v)] for name, (u, v) in zip(body25.observed, loaded.points[0])
+               if u == u}
+RENAME = {"taylor_human": {"left_hand": "left_wrist", "right_hand": "right_wrist", "left_foot": "left_ankle",
+                           "right_foot": "right_ankle"},
+          "mediapipe_pose": {"left_foot_index": "left_big_toe", "right_foot_index": "right_big_toe"}}
 
 
-def errors(rig) -> tuple[float, float]:
-    """Worst direction error (degrees) of the mapped bones and worst joint position error of
-    their heads/tails (fraction of the figure's height), against the reconstruction."""
+def layout_file(name: str) -> str:
+    """The walk's frame 12 in layout ``name`` (reconstruct-input JSON); taylor_human: the sample."""
+    if name == "taylor_human":
+        return sample
+    model = core_model.load_model(name)
+    rename = RENAME.get(name, {})
+    points = {j: walk_points.get(rename.get(j, j)) for j in model.observed}
+    path = os.path.join(work, f"{name}.json")
+    json.dump({"model": name, "image_size": [480, 480], "points": points}, open(path, "w"))
+    return path
+
+
+def world_rotation(rig, matrix):
+    return np.array((rig.matrix_world @ matrix).to_quaternion().to_matrix())
+
+
+def part_errors(rig, model, bone_map, world: dict) -> dict:
+    """The posed ``rig`` against world joint targets ``world`` (name -> position), part by part."""
     bpy.context.view_layer.update()
-    m, world = single.world_targets(fig)
-    worst_deg, worst_pos = 0.0, 0.0
-    for item in fig.bone_map:
-        if not item.bone:
+    parts = core_body.body(model)
+    targets = {k: np.array(v, dtype=float) for k, v in world.items()}
+    for name, (p, q) in parts.derived.items():
+        targets[name] = (targets[p] + targets[q]) / 2
+    rest = {k: np.array(rig.matrix_world.to_3x3() @ Vector(v)) for k, v in bonemap_io.rest_joints(rig, model, bone_map).items()}
+    roles = parts.roles
+    words = core_body.body_frame(rest[roles["shoulder_center"]] - rest[roles["hip_center"]],
+                                 rest[roles["left_hip"]] - rest[roles["right_hip"]])
+    report = {"point_deg": 0.0, "frame_deg": 0.0, "rest_ok": True, "driven": [], "at_rest": []}
+    for part_name in bone_map.bones:
+        part = parts.parts[part_name]
+        bones = bone_map.bones_of(part_name)
+        last = rig.pose.bones[bones[-1]]
+        if part.kind == core_body.REST:
+            report["at_rest"].append(part_name)
+            report["rest_ok"] &= all(np.allclose(tuple(rig.pose.bones[b].rotation_quaternion), (1, 0, 0, 0), atol=1e-6)
+                                     for b in bones)
             continue
-        seg = m.segment(item.segment)
-        pb = rig.pose.bones[item.bone]
-        head = np.array(rig.matrix_world @ pb.head, dtype=float)
-        tail = np.array(rig.matrix_world @ pb.tail, dtype=float)
-        want_a, want_b = np.array(world[seg.a], dtype=float), np.array(world[seg.b], dtype=float)
-        worst_deg = max(worst_deg, bonemap_io.angle_deg(tail - head, want_b - want_a))
-        if seg.a not in m.midpoints and seg.b not in m.midpoints:  # limb bones run joint to joint
-            worst_pos = max(worst_pos, float(np.linalg.norm(head - want_a)), float(np.linalg.norm(tail - want_b)))
-    return worst_deg, worst_pos / fig.height
+        report["driven"].append(part_name)
+        want = targets[part.b] - targets[part.a]
+        if part.kind == core_body.POINT and len(bones) == 1:
+            got = np.array(rig.matrix_world @ last.tail) - np.array(rig.matrix_world @ last.head)
+            report["point_deg"] = max(report["point_deg"], angle(got, want))
+            continue
+        delta = world_rotation(rig, last.matrix) @ world_rotation(rig, last.bone.matrix_local).T
+        rest_dir = words[part.rest] if part.rest != "rig" else rest[part.b] - rest[part.a]
+        report["frame_deg"] = max(report["frame_deg"], angle(delta @ rest_dir, want))
+        if part.ref is not None:
+            rest_ref = words[part.rest_ref] if part.rest_ref != "rig" else rest[part.ref[1]] - rest[part.ref[0]]
+            got_ref, want_ref = delta @ rest_ref, targets[part.ref[1]] - targets[part.ref[0]]
+            axis = want / np.linalg.norm(want)
+            report["frame_deg"] = max(report["frame_deg"], angle(got_ref - (got_ref @ axis) * axis,
+                                                                 want_ref - (want_ref @ axis) * axis))
+    return report
 
 
-rigs = {"generated": own_rig, "rigify_metarig": metarig, "rigify_generated": rigify_rig, "mixamo": mixamo}
-out["rigs"] = {}
-for key, rig in rigs.items():
-    if rig is None:
-        continue
+def check(fig, rig) -> dict:
+    """Per kind of part, the worst error of the posed rig against the reconstruction (see the module
+    docstring), and the joints' reprojection onto the markers (px)."""
+    model, world = single.world_targets(fig)
+    bone_map = bonemap_io.driving_map(fig, rig, model)
+    report = part_errors(rig, model, bone_map, world)
+    width, height = fig.photo.data.size
+    posed = bonemap_io.posed_joints(rig, model, bone_map)
+    markers = {name: single.photo_io.local_to_pixel(fig.photo, m.location)
+               for name, m in single.photo_io.markers(fig.photo).items()}
+    errors = {}
+    for name, point in posed.items():
+        if name in markers:
+            p = world_to_camera_view(scene, fig.camera, Vector(point))
+            errors[name] = float(np.abs(np.array([p.x * width, (1 - p.y) * height]) - np.array(markers[name])).max())
+    report["reprojection_px"] = max(errors.values())
+    report["upper_body_px"] = max(v for k, v in errors.items() if not any(w in k for w in ("knee", "foot", "ankle")))
+    report["legs_px"] = max((v for k, v in errors.items() if any(w in k for w in ("knee", "foot", "ankle"))), default=0.0)
+    return report
+
+
+# ---------------------------------------------------------------- every layout onto every rig
+photo_path = harness.make_photo(os.path.join(work, "photo.png"), 640, 640)
+walk_photo = harness.make_photo(os.path.join(work, "walk.png"), 480, 480)
+rigs = {"rigify_metarig": metarig, "rigify_generated": rigify_rig, "mixamo": mixamo}
+out["layouts"] = {}
+for index, name in enumerate(LAYOUTS):
+    entry = {"add_photo": call(bpy.ops.photo_pose.add_photo, filepath=photo_path if name == "taylor_human" else walk_photo)}
+    fig = settings.figures[settings.figure_index]
+    fig.model = name
+    entry["import"] = call(bpy.ops.photo_pose.import_keypoints, filepath=layout_file(name))
+    entry["auto_near"] = call(bpy.ops.photo_pose.auto_near_ends)
+    entry["create_rig"] = call(bpy.ops.photo_pose.create_rig)
+    own = fig.rig
+    for key, rig in [("generated", own)] + list(rigs.items()):
+        if rig is None:
+            continue
+        fig.rig = rig
+        got = {"auto_map": call(bpy.ops.photo_pose.auto_map)}
+        got["family"] = fig.map_family
+        got["bones"] = {item.segment: item.bone for item in fig.bone_map if item.bone}
+        got["chains"] = {item.segment: item.chain for item in fig.bone_map if item.chain}
+        got["root"] = fig.map_root
+        got["warnings"] = list(fig.get("rig_warnings", []))
+        got["status"] = fig.status
+        got.update(check(fig, rig))
+        s0 = fig.s
+        fig.s = 1.2 * s0       # the live slider re-poses the mapped rig too
+        slider = check(fig, rig)
+        got["slider_deg"] = max(slider["point_deg"], slider["frame_deg"])
+        fig.s = s0
+        entry[key] = got
+    if name == "taylor_human":
+        pose_before = {k: {b.name: tuple(b.rotation_quaternion) for b in r.pose.bones} for k, r in rigs.items() if r}
+    out["layouts"][name] = entry
+
+# characters of other sizes and proportions stay in register (taylor_human's photo)
+settings.figure_index = 0
+fig = settings.figures[0]
+out["sizes"] = {}
+for key, rig in [("1x", mixamo)] + list(sized.items()):
     fig.rig = rig
-    entry = {"auto_map": call(bpy.ops.photo_pose.auto_map)}
-    entry["family"] = fig.map_family
-    entry["bones"] = {item.segment: item.bone for item in fig.bone_map if item.bone}
-    entry["root"] = fig.map_root
-    entry["lengths_source"] = fig.get("lengths_source", "")
-    entry["warnings"] = list(fig.get("rig_warnings", []))
-    entry["direction_deg"], entry["position"] = errors(rig)
-    entry["status"] = fig.status
-    if key == "rigify_generated":  # the deform bones (what moves the mesh) follow the FK controls
-        bpy.context.view_layer.update()
-        worst = 0.0
-        for fk, deform in (("upper_arm_fk.L", "DEF-upper_arm.L"), ("forearm_fk.R", "DEF-forearm.R"),
-                           ("thigh_fk.L", "DEF-thigh.L"), ("shin_fk.R", "DEF-shin.R")):
-            a, b = rig.pose.bones[fk], rig.pose.bones[deform]
-            worst = max(worst, bonemap_io.angle_deg(np.array(a.tail - a.head, dtype=float), np.array(b.tail - b.head, dtype=float)))
-        entry["deform_follows_fk_deg"] = worst
-    conf_s = fig.s
-    fig.s = 1.2 * conf_s   # the live slider re-poses the mapped rig too
-    entry["slider_direction_deg"], entry["slider_position"] = errors(rig)
-    fig.s = conf_s
-    fig.lengths_from_rig = False
-    entry["preset_lengths_source"] = fig.get("lengths_source", "")
-    entry["preset_direction_deg"], _ = errors(rig)
-    fig.lengths_from_rig = True
-    out["rigs"][key] = entry
+    got = {"auto_map": call(bpy.ops.photo_pose.auto_map), "height": fig.height, "rig_size": fig.get("rig_size", "")}
+    got.update(check(fig, rig))
+    out["sizes"][key] = got
 
 # ---------------------------------------------------------------- presets
 fig.rig = mixamo
 call(bpy.ops.photo_pose.auto_map)
-saved = {item.segment: item.bone for item in fig.bone_map}
+saved = {item.segment: (item.bone, item.chain) for item in fig.bone_map}
 out["save_map"] = call(bpy.ops.photo_pose.save_map, name="knight")
 folder = bpy.utils.extension_path_user(harness.MODULE, path="maps")
 preset = os.path.join(folder, "knight.json")
 out["preset_in_user_folder"] = os.path.isfile(preset) and os.path.realpath(folder).startswith(
     os.path.realpath(os.path.join(work, "user")))
+out["preset_spine"] = json.load(open(preset))["bones"].get("spine")
 out["bad_name"] = call(bpy.ops.photo_pose.save_map, name="../escape")
 out["clear_map"] = call(bpy.ops.photo_pose.clear_map)
 out["cleared"] = not bonemap_io.has_map(fig)
 out["load_map"] = call(bpy.ops.photo_pose.load_map, filepath=preset)
-out["round_trip"] = {item.segment: item.bone for item in fig.bone_map} == saved and fig.map_root == "mixamorig:Hips"
+out["round_trip"] = {item.segment: (item.bone, item.chain) for item in fig.bone_map} == saved \
+    and fig.map_root == "mixamorig:Hips"
 data = json.load(open(preset))
 data["bones"]["left_forearm"] = "mixamorig:LeftElbow"
 data["bones"]["right_thigh"] = "mixamorig:RightThigh"
@@ -193,13 +289,19 @@ bad = os.path.join(work, "bad_map.json")
 json.dump(data, open(bad, "w"))
 pose_before = [tuple(pb.rotation_quaternion) for pb in mixamo.pose.bones]
 out["missing_bones"] = call(bpy.ops.photo_pose.load_map, filepath=bad)
-out["missing_unchanged"] = ({item.segment: item.bone for item in fig.bone_map} == saved
+out["missing_unchanged"] = ({item.segment: (item.bone, item.chain) for item in fig.bone_map} == saved
                             and [tuple(pb.rotation_quaternion) for pb in mixamo.pose.bones] == pose_before)
+# a chain whose bones are not parent and child is refused, naming them
+spine_item = next(item for item in fig.bone_map if item.segment == "spine")
+spine_item.chain = "mixamorig:Spine2, mixamorig:Spine1"
+out["bad_chain_status"] = fig.status
+spine_item.chain = "mixamorig:Spine1, mixamorig:Spine2"
+out["good_chain_status"] = fig.status
 
 # ---------------------------------------------------------------- warnings
 fig.rig = mixamo
 con = mixamo.pose.bones["mixamorig:LeftForeArm"].constraints.new("COPY_ROTATION")
-con.target = own_rig
+con.target = metarig
 con.subtarget = "spine"
 mixamo.scale = (1.8, 1.8, 1.0)
 out["warn_map"] = call(bpy.ops.photo_pose.auto_map)
@@ -214,53 +316,53 @@ import fake_layout  # noqa: E402
 try:
     drawn = fake_layout.draw_panel(getattr(bpy.types, "PHOTOPOSE_PT_main"))
     out["panel"] = {"ok": True, "searches": sum(1 for c in drawn if c[0] == "search"),
+                    "labels": [c[1] for c in drawn if c[0] == "label"],
                     "operators": sorted({c[1] for c in drawn if c[0] == "operator"})}
 except Exception as exc:  # noqa: BLE001 - reported to the test
     out["panel"] = {"ok": False, "error": f"{type(exc).__name__}: {exc}"}
 
+
 # ---------------------------------------------------------------- a series through --map
+def series_errors(rig, model, bone_map, height) -> dict:
+    """Worst part errors over the keyed frames of a batch run (every 5th frame)."""
+    loaded = keypoints.load(walk, model=model, min_confidence=0.1)
+    result = core_series.reconstruct_series(model, loaded.points, loaded.frames)
+    world = bake.targets(model, result, bake.Stage(height))
+    frames = 1 + (result.frames - result.frames[0])
+    worst = {"point_deg": 0.0, "frame_deg": 0.0, "rest_ok": True}
+    for i in range(0, len(frames), 5):
+        scene.frame_set(int(frames[i]))
+        got = part_errors(rig, model, bone_map, dict(zip(model.joints, world[i])))
+        worst = {"point_deg": max(worst["point_deg"], got["point_deg"]),
+                 "frame_deg": max(worst["frame_deg"], got["frame_deg"]), "rest_ok": worst["rest_ok"] and got["rest_ok"]}
+    return worst
+
+
 blend = os.path.join(work, "walk_mapped.blend")
 series = {}
-for key, rig, source in (("mixamo", mixamo, preset), ("rigify_generated", rigify_rig, "auto")):
+for key, rig, source, model_name in (("mixamo", mixamo, preset, "taylor_human"),
+                                     ("rigify_generated", rigify_rig, "auto", "taylor_human"),
+                                     ("metarig_body25", metarig, "auto", "body25"),
+                                     ("mixamo_body25", mixamo, "auto", "body25")):
     if rig is None:
         continue
     err = io.StringIO()
     with contextlib.redirect_stderr(err), contextlib.redirect_stdout(io.StringIO()):
-        code = cli.main(["batch", "--keypoints", walk, "--model", "taylor_human", "--rig", rig.name,
+        code = cli.main(["batch", "--keypoints", walk, "--model", model_name, "--rig", rig.name,
                          "--map", source, "--out", blend, "--quiet"])
-    entry = {"code": code, "stderr": err.getvalue()[-500:]}
+    entry = {"code": code, "stderr": err.getvalue()[-800:]}
     if code == 0:
-        if source == "auto":
-            bone_map = bonemap_io.detect(rig, model).map
-        else:
-            bone_map = harness.submodule("core.rigging.bonemap").load(source, model)
-        lengths, height = bonemap_io.rig_lengths(rig, model, bone_map)
-        m = model.with_lengths(lengths)
-        loaded = keypoints.load(walk, model=m, min_confidence=0.1)
-        result = core_series.reconstruct_series(m, loaded.points, loaded.frames)
-        world = bake.targets(m, result, bake.Stage(height))
-        frames = 1 + (result.frames - result.frames[0])
-        worst_deg, worst_pos = 0.0, 0.0
-        for i in range(0, len(frames), 5):
-            scene.frame_set(int(frames[i]))
-            for seg_name, bone in bone_map.bones.items():
-                k = m.tree_index(seg_name)
-                pb = rig.pose.bones[bone]
-                head = np.array(rig.matrix_world @ pb.head, dtype=float)
-                tail = np.array(rig.matrix_world @ pb.tail, dtype=float)
-                want = world[i, m.seg_b[k]] - world[i, m.seg_a[k]]
-                worst_deg = max(worst_deg, bonemap_io.angle_deg(tail - head, want))
-                if m.tree[k].a not in m.midpoints and m.tree[k].b not in m.midpoints:
-                    worst_pos = max(worst_pos, float(np.linalg.norm(head - world[i, m.seg_a[k]])) / height,
-                                    float(np.linalg.norm(tail - world[i, m.seg_b[k]])) / height)
+        model = core_model.load_model(model_name)
+        bone_map = bonemap_io.detect(rig, model).map if source == "auto" else \
+            harness.submodule("core.rigging.bonemap").load(source, model)
         keyed = harness.submodule("bridge.anim").keyed_frames(rig)
-        entry.update(direction_deg=worst_deg, position=worst_pos,
+        entry.update(series_errors(rig, model, bone_map, bonemap_io.rig_height(rig, model, bone_map)),
                      keyed=sorted({path.split('"')[1] for path, _ in keyed}),
                      keys_per_curve=sorted({len(v) for v in keyed.values()}))
     series[key] = entry
 # a constraint that fights the pose is reported by the batch too
 con = mixamo.pose.bones["mixamorig:LeftForeArm"].constraints.new("COPY_ROTATION")
-con.target = own_rig
+con.target = metarig
 con.subtarget = "spine"
 err = io.StringIO()
 with contextlib.redirect_stderr(err), contextlib.redirect_stdout(io.StringIO()):
@@ -268,6 +370,19 @@ with contextlib.redirect_stderr(err), contextlib.redirect_stdout(io.StringIO()):
                                           "--map", preset, "--out", blend, "--quiet"])
 series["constraint_stderr"] = err.getvalue()
 mixamo.pose.bones["mixamorig:LeftForeArm"].constraints.remove(con)
+# --map auto: a rig missing only its head goes on, warned; one missing a forearm is refused
+for key, missing in (("headless", ("Head", "Neck")), ("armless", ("RightForeArm", "RightHand"))):
+    rig = build_mixamo(key.title())
+    bpy.context.view_layer.objects.active = rig
+    bpy.ops.object.mode_set(mode="EDIT")
+    for bone in missing:
+        rig.data.edit_bones.remove(rig.data.edit_bones["mixamorig:" + bone])
+    bpy.ops.object.mode_set(mode="OBJECT")
+    err = io.StringIO()
+    with contextlib.redirect_stderr(err), contextlib.redirect_stdout(io.StringIO()):
+        code = cli.main(["batch", "--keypoints", walk, "--model", "body25", "--rig", rig.name,
+                         "--map", "auto", "--out", blend, "--quiet"])
+    series[key] = {"code": code, "stderr": err.getvalue()[-800:]}
 out["series"] = series
 print("RESULT " + json.dumps(out))
 sys.stdout.flush()

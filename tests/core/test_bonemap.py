@@ -55,7 +55,10 @@ def test_every_layout_maps_limbs_head_clavicles_and_feet_onto_every_rig_family(m
     found = bonemap.detect(model, *names)
     assert found.unmapped == (), found.message()
     assert found.limbs_mapped(model) and LIMBS <= set(found.map.bones)
-    assert {"head", "left_clavicle", "right_clavicle", "left_foot", "right_foot"} <= set(found.map.bones)
+    frames = {"head", "left_foot", "right_foot"} | ({"left_clavicle", "right_clavicle"} if rig != "rigify_generated" else set())
+    assert frames <= set(found.map.bones)
+    if rig == "rigify_generated":   # Rigify's arms follow the chest, not the shoulder controls: said so
+        assert "left_clavicle" not in found.map.bones and "left_clavicle, right_clavicle kept at rest" in found.message()
     faces, toes = "left_ear" in model.joints, any("toe" in j or "foot_index" in j for j in model.joints)
     assert ("head" in found.at_rest) != faces and ("left_foot" in found.at_rest) != toes
     assert {"left_hand", "right_hand", "left_toes", "right_toes"} <= set(found.at_rest)
