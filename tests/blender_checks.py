@@ -14,6 +14,9 @@ import core
 #: two clavicles, four arm and four leg bones) and a location for the unconnected hips and thighs;
 #: the head, neck, hands, feet and toes have no keypoints and stay at rest, unkeyed.
 HUMANOID_CURVES = 12 * 4 + 3 * 3
+#: Its bones: hips, spine, neck, head, and per side clavicle, upper arm, forearm, hand, thigh,
+#: foreleg, foot, toes.
+HUMANOID_BONES = 4 + 2 * 8
 
 
 def check_single_photo(r: dict) -> None:

@@ -53,7 +53,8 @@ def steps():
         bpy.ops.photo_pose.auto_map()
         bpy.ops.ed.undo_push(message="auto_map")
         mapped = [(i.segment, i.bone) for i in figure().bone_map]
-        out["auto_mapped"] = bool(mapped) and all(bone for _, bone in mapped)
+        # every part has a bone on the humanoid but the girdles (only reference directions)
+        out["auto_mapped"] = bool(mapped) and all(bone for part, bone in mapped if not part.endswith("_girdle"))
         mapped_pose = pose()
         bpy.ops.photo_pose.flip_near_end(segment="left_forearm")
         bpy.ops.ed.undo_push(message="flip mapped")

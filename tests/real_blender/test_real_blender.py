@@ -53,7 +53,7 @@ from pathlib import Path
 
 import pytest
 
-from blender_checks import HUMANOID_CURVES, check_single_photo
+from blender_checks import HUMANOID_BONES, HUMANOID_CURVES, check_single_photo
 from helpers import ROOT
 
 SAMPLE = ROOT / "samples" / "taylor_pose.json"
@@ -415,7 +415,7 @@ def test_real_blender_drives_the_ui(runner, built_zip):
 
     rig = steps["rig"]
     assert rig["waited"] and rig["operator"]["idname"] == "photo_pose.create_rig"
-    assert rig["rig"] is not None and rig["bones"] == len(rig["near"])
+    assert rig["rig"] is not None and rig["bones"] == HUMANOID_BONES and len(rig["near"]) == 11
     assert rig["rig_reprojection_px"] < 0.5                       # posed: every joint on its marker
 
     assert steps["select_rig"]["operator"]["idname"] == "view3d.select"     # a click on the rig
