@@ -53,7 +53,7 @@ from pathlib import Path
 
 import pytest
 
-from blender_checks import HUMANOID_BONES, HUMANOID_CURVES, check_single_photo
+from blender_checks import HUMANOID_BONES, HUMANOID_CURVES, check_bone_maps, check_single_photo
 from helpers import ROOT
 
 SAMPLE = ROOT / "samples" / "taylor_pose.json"
@@ -61,7 +61,7 @@ WALK = ROOT / "samples" / "walk"                    # 48 OpenPose BODY_25 frames
 LOCAL = os.environ.get("BLENDER")
 TARGETS = ["local"] if LOCAL else ["trixie", "sid"]
 OPTIONAL = {"sid"}          # may be uninstallable on a given day; trixie may not
-SCRIPTS = ("e2e_single_photo.py", "e2e_installed.py", "gui_undo.py", "fake_layout.py",
+SCRIPTS = ("e2e_single_photo.py", "e2e_installed.py", "e2e_bonemap.py", "gui_undo.py", "fake_layout.py",
            "gui_clicks.py", "gui_locate.py", "gui_drive.py", "gui_clicks.sh", "check_batch_blend.py",
            "gui_series.py", "gui_series_drive.py", "gui_ipc.py")
 RUN_TIMEOUT = 300           # seconds for one Blender run (a loaded 2-core machine)
@@ -244,6 +244,19 @@ def test_real_blender_headless_end_to_end(runner, built_zip):
     report = _result(out)
     assert report["blender"].startswith(("4.", "5."))
     check_single_photo(report)
+
+
+def test_real_blender_drives_every_rig_family(runner, built_zip):
+    """Every layout onto the generated humanoid, Rigify's metarig and generated rig and Mixamo-named
+    characters of three sizes, single photo and series, in Debian's Blender (``e2e_bonemap.py``)."""
+    shutil.copytree(WALK, runner.outside / "bonemap-walk")
+    (runner.outside / "bonemap").mkdir()
+    out = runner.run([runner.blender(), "-b", "--python-exit-code", "1", "--python",
+                      str(runner.inside / "e2e_bonemap.py"), "--", str(built_zip), str(runner.inside / "bonemap"),
+                      str(runner.inside / "sample.json"), str(runner.inside / "bonemap-walk")], user="bonemap",
+                     timeout=2 * RUN_TIMEOUT)
+    assert out.returncode == 0, (out.stdout + out.stderr)[-4000:]
+    check_bone_maps(_result(out))
 
 
 def install_file(runner, built_zip, user: str) -> Path:
