@@ -23,6 +23,11 @@ class Segment:
     b: str
     length: float
     closing: bool = False
+    #: The segment bounds the scale from below (``s >= |d| / l``, Eq. 3).  False for a short or
+    #: uncertain segment (a face or foot keypoint's): its pixel noise or its approximate length
+    #: must not raise ``s`` for the whole figure; seen longer than ``s`` times its length it lies
+    #: in the image plane (zero depth) instead.
+    scale: bool = True
 
 
 @dataclass(frozen=True)

@@ -90,7 +90,10 @@ def parse_fields(data: Any, source: str) -> dict[str, Any]:
         if length < 0 or (length == 0 and not closing):
             raise ModelError(f"{where}: segment '{seg_name}' length must be positive, got {length!r}"
                              + ("" if closing else " (only a closing segment may have length 0)"))
-        segments.append(Segment(seg_name, a, b, float(length), closing))
+        scale = item.get("scale", True)
+        if not isinstance(scale, bool):
+            raise ModelError(f"{where}: segment '{seg_name}' 'scale' must be true or false")
+        segments.append(Segment(seg_name, a, b, float(length), closing, scale))
 
     root = data.get("root", observed[0])
     root = _name(root, "'root'", where)
@@ -324,6 +327,8 @@ def to_dict(model: Any) -> dict[str, Any]:
         item: dict[str, Any] = {"name": seg.name, "joints": [seg.a, seg.b], "length": seg.length}
         if seg.closing:
             item["closing"] = True
+        if not seg.scale:
+            item["scale"] = False
         data["segments"].append(item)
     if model.height is not None:
         data["height"] = model.height

@@ -47,6 +47,7 @@ class Model:
     seg_a: np.ndarray = field(init=False, repr=False)
     seg_b: np.ndarray = field(init=False, repr=False)
     lengths: np.ndarray = field(init=False, repr=False)
+    scale_mask: np.ndarray = field(init=False, repr=False)
     image_matrix: np.ndarray = field(init=False, repr=False)
     depth_matrix: np.ndarray = field(init=False, repr=False)
     incidence: np.ndarray = field(init=False, repr=False)
@@ -62,13 +63,14 @@ class Model:
         setter(self, "seg_a", np.array([index[s.a] for s in tree], dtype=np.intp))
         setter(self, "seg_b", np.array([index[s.b] for s in tree], dtype=np.intp))
         setter(self, "lengths", np.array([s.length for s in tree], dtype=float))
+        setter(self, "scale_mask", np.array([s.scale for s in tree], dtype=bool))
         setter(self, "image_matrix", _image_matrix(self.observed, self.midpoints))
         setter(self, "depth_matrix", _depth_matrix(joints, self.midpoints, tree, self.root))
         incidence = np.zeros((len(tree), len(joints)))
         incidence[np.arange(len(tree)), self.seg_b] += 1.0
         incidence[np.arange(len(tree)), self.seg_a] -= 1.0
         setter(self, "incidence", incidence)  # (S, J): segment vectors b - a
-        for array in (self.seg_a, self.seg_b, self.lengths, self.image_matrix, self.depth_matrix,
+        for array in (self.seg_a, self.seg_b, self.lengths, self.scale_mask, self.image_matrix, self.depth_matrix,
                       self.incidence):
             array.flags.writeable = False
 

@@ -126,6 +126,8 @@ def solve(model: Model, pixels: np.ndarray, focal: float, principal, s: np.ndarr
             # near[k]: joint b nearer (the nearer root).  sign=-1 when solving for a.
             want_nearer = near[:, k] if sign > 0 else ~near[:, k]
             t, reachable = _ray_point_at(ray, base, lengths[k], want_nearer)
+            if not model.scale_mask[k]:     # too short to reach: the ray's closest point (Segment.scale)
+                reachable = np.ones_like(reachable)
             placed = reachable & (t > 0)
             failed = np.where(ok & ~placed, k, failed)
             ok &= placed

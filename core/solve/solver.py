@@ -119,11 +119,14 @@ def segment_extents(model: Model, plane: np.ndarray) -> np.ndarray:
 
 
 def s_min(model: Model, plane: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """Eq. 3 per frame: ``max_k |d_k| / l_k`` over segments with both ends seen.
+    """Eq. 3 per frame: ``max_k |d_k| / l_k`` over segments with both ends seen that set the
+    scale (``Segment.scale``; all of them unless the model says otherwise).
 
     Returns ``(s_min (F,), limiting segment index (F,))``.
     """
     ratio2 = squared_extents(model, plane) / model.lengths ** 2
+    if not model.scale_mask.all():
+        ratio2 = np.where(model.scale_mask, ratio2, np.nan)
     seen = np.isfinite(ratio2)
     filled = np.where(seen, ratio2, -1.0) if not seen.all() else ratio2
     limiting = filled.argmax(-1)
@@ -178,11 +181,13 @@ def as_scale(s: Any, frames: int) -> np.ndarray:
 def depth_magnitudes(model: Model, plane: np.ndarray, s: np.ndarray) -> np.ndarray:
     """Eq. 2: ``|dZ| = sqrt(l^2 - |d|^2 / s^2)`` per frame and tree segment, ``(F, S)``.
 
-    ``s`` must already be checked; rounding just below zero counts as zero.
+    ``s`` must already be checked; rounding just below zero counts as zero, and so does any
+    negative value of a segment that does not set the scale (seen longer than ``s l``, it lies in
+    the image plane).
     """
     l2 = model.lengths ** 2
     radicand = l2 - squared_extents(model, plane) / (s[:, None] ** 2)
-    radicand = np.where((radicand < 0) & (radicand > -ROUNDING * 4 * l2), 0.0, radicand)
+    radicand = np.where((radicand < 0) & ((radicand > -ROUNDING * 4 * l2) | ~model.scale_mask), 0.0, radicand)
     return np.sqrt(radicand)
 
 
