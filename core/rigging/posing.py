@@ -86,6 +86,14 @@ class Chain:
 
 
 
+def _cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """``np.cross`` over the last axis of 3-vectors, without its per-call overhead (a live slider
+    update solves one frame of a dozen bones)."""
+    a0, a1, a2 = a[..., 0], a[..., 1], a[..., 2]
+    b0, b1, b2 = b[..., 0], b[..., 1], b[..., 2]
+    return np.stack([a1 * b2 - a2 * b1, a2 * b0 - a0 * b2, a0 * b1 - a1 * b0], -1)
+
+
 def _frames(primary: np.ndarray, secondary: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """Orthonormal frames ``(..., 3, 3)`` (columns x, y, z) with y along ``primary`` and x
     toward ``secondary``; and a mask of where ``secondary`` is usable."""
@@ -94,13 +102,13 @@ def _frames(primary: np.ndarray, secondary: np.ndarray) -> tuple[np.ndarray, np.
     norm = np.linalg.norm(x, axis=-1)
     ok = norm > 1e-6 * np.maximum(np.linalg.norm(secondary, axis=-1), _EPS)
     x = x / np.maximum(norm, _EPS)[..., None]
-    z = np.cross(x, y)
+    z = _cross(x, y)
     return np.stack([x, y, z], axis=-1), ok
 
 
 def _swing(frm: np.ndarray, to: np.ndarray) -> np.ndarray:
     """The minimal rotations ``(..., 3, 3)`` taking unit ``frm`` onto unit ``to``."""
-    axis = np.cross(frm, to)
+    axis = _cross(frm, to)
     c = (frm * to).sum(-1)
     k = np.zeros(axis.shape + (3,))
     k[..., 0, 1], k[..., 0, 2] = -axis[..., 2], axis[..., 1]
@@ -112,7 +120,7 @@ def _swing(frm: np.ndarray, to: np.ndarray) -> np.ndarray:
     opposite = c < -1 + 1e-9
     if opposite.any():
         helper = np.where(np.abs(frm[..., :1]) < 0.9, np.array([1.0, 0, 0]), np.array([0, 1.0, 0]))
-        n = unit(np.cross(frm, helper))
+        n = unit(_cross(frm, np.broadcast_to(helper, frm.shape)))
         half = 2 * n[..., :, None] * n[..., None, :] - eye
         out = np.where(opposite[..., None, None], half, out)
     return out
@@ -200,9 +208,25 @@ def solve(chain: Chain, targets: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     rest_rot = chain.rest[:, :3, :3]
     posed_rot = np.empty((frames, count, 3, 3))
     posed_pos = np.empty((frames, count, 3))
-    quats = np.empty((frames, count, 4))
+    bases = np.broadcast_to(np.eye(3), (frames, count, 3, 3)).copy()   # PASSIVE bones: identity
     locs = np.zeros((frames, count, 3))
     turn: dict[int, np.ndarray] = {}     # a chain's first bone -> the turn each of its bones takes
+    # Everything that does not depend on the parents, for all bones at once: directions, the rest
+    # and target frames, and the twisted rotations where the reference is usable.
+    aimed = (chain.mode == POINT) | (chain.mode == FRAME)
+    head_j, tail_j = np.where(aimed, chain.head, 0), np.where(aimed, chain.tail, 0)
+    directions = targets[:, tail_j] - targets[:, head_j]                     # (F, B, 3)
+    short = (np.linalg.norm(directions, axis=-1) < _EPS) & aimed
+    if short.any():
+        f, b = (int(i[0]) for i in np.nonzero(short))
+        raise InputError(f"frame {f}: bone '{chain.names[b]}' has its head and tail targets on one point")
+    rest_axes = np.where((chain.mode == FRAME)[:, None], chain.rest_dir, rest_rot[:, :, 1])
+    rest_frames, rest_ok = _frames(rest_axes, chain.rest_ref)
+    with_ref = aimed & (chain.ref_a >= 0) & rest_ok
+    refs = targets[:, np.where(with_ref, chain.ref_b, 0)] - targets[:, np.where(with_ref, chain.ref_a, 0)]
+    target_frames, ok = _frames(directions, refs)
+    twisted = target_frames @ np.swapaxes(rest_frames, -1, -2) @ rest_rot
+    ok &= with_ref
     for b in range(count):
         mode, p = chain.mode[b], chain.parent[b]
         carried = np.broadcast_to(rest_rot[b], (frames, 3, 3)) if p < 0 else \
@@ -211,26 +235,17 @@ def solve(chain: Chain, targets: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
             posed_pos[:, p] + posed_rot[:, p] @ (rest_rot[p].T @ (chain.rest[b, :3, 3] - chain.rest[p, :3, 3]))
         if mode == PASSIVE:
             posed_rot[:, b], posed_pos[:, b] = carried, carried_pos
-            quats[:, b] = (1.0, 0.0, 0.0, 0.0)
             continue
         if mode == FOLLOW:
             rotation, head = turn[int(chain.lead[b])] @ carried, carried_pos
             posed_rot[:, b], posed_pos[:, b] = rotation, head
-            _basis(chain, b, p, rotation, head, posed_rot, posed_pos, quats, locs)
+            _basis(chain, b, p, rotation, head, posed_rot, posed_pos, bases, locs)
             continue
-        direction = targets[:, chain.tail[b]] - targets[:, chain.head[b]]
-        if (np.linalg.norm(direction, axis=-1) < _EPS).any():
-            f = int(np.flatnonzero(np.linalg.norm(direction, axis=-1) < _EPS)[0])
-            raise InputError(f"frame {f}: bone '{chain.names[b]}' has its head and tail targets on one point")
-        rest_axis = chain.rest_dir[b] if mode == FRAME else rest_rot[b][:, 1]
-        rotation = _swing(unit(carried @ (rest_rot[b].T @ unit(rest_axis))), unit(direction)) @ carried
-        if chain.ref_a[b] >= 0:
-            rest_frame, rest_ok = _frames(rest_axis, chain.rest_ref[b])
-            if rest_ok:
-                ref = targets[:, chain.ref_b[b]] - targets[:, chain.ref_a[b]]
-                target_frame, ok = _frames(direction, ref)
-                twisted = target_frame @ rest_frame.T @ rest_rot[b]
-                rotation = np.where(ok[:, None, None], twisted, rotation)
+        if ok[:, b].all():
+            rotation = twisted[:, b]
+        else:   # no usable reference somewhere: the minimal swing of the carried frame there
+            swing = _swing(unit(carried @ (rest_rot[b].T @ unit(rest_axes[b]))), unit(directions[:, b])) @ carried
+            rotation = np.where(ok[:, b, None, None], twisted[:, b], swing)
         if chain.share[b] < 1:
             turn[b] = fraction(rotation @ np.swapaxes(carried, -1, -2), float(chain.share[b]))
             rotation = turn[b] @ carried
@@ -242,13 +257,16 @@ def solve(chain: Chain, targets: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
             delta = (posed_rot[:, p] if body == p else rotation) @ rest_rot[body].T
             head = targets[:, chain.anchor[b]] + delta @ chain.offset[b]
         posed_rot[:, b], posed_pos[:, b] = rotation, head
-        _basis(chain, b, p, rotation, head, posed_rot, posed_pos, quats, locs)
+        _basis(chain, b, p, rotation, head, posed_rot, posed_pos, bases, locs)
+    quats = quaternions(bases)
+    quats[:, chain.mode == PASSIVE] = (1.0, 0.0, 0.0, 0.0)
     return quats, locs
 
 
 def _basis(chain: Chain, b: int, p: int, rotation: np.ndarray, head: np.ndarray, posed_rot: np.ndarray,
-           posed_pos: np.ndarray, quats: np.ndarray, locs: np.ndarray) -> None:
-    """Write bone ``b``'s pose basis for its posed ``rotation`` and ``head`` (armature space)."""
+           posed_pos: np.ndarray, bases: np.ndarray, locs: np.ndarray) -> None:
+    """Write bone ``b``'s pose basis (rotation matrix, location) for its posed ``rotation`` and
+    ``head`` (armature space)."""
     rest_rot = chain.rest[:, :3, :3]
     if p < 0:
         basis_rot = rest_rot[b].T @ rotation
@@ -261,7 +279,7 @@ def _basis(chain: Chain, b: int, p: int, rotation: np.ndarray, head: np.ndarray,
         rel_pos = np.einsum("fji,fj->fi", posed_rot[:, p], head - posed_pos[:, p])
         basis_rot = relative_rest.T @ rel_rot
         basis_pos = (rel_pos - offset_rest) @ relative_rest
-    quats[:, b] = quaternions(basis_rot)
+    bases[:, b] = basis_rot
     if not chain.connected[b]:
         locs[:, b] = basis_pos
 
