@@ -213,20 +213,11 @@ def solve(chain: Chain, targets: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     turn: dict[int, np.ndarray] = {}     # a chain's first bone -> the turn each of its bones takes
     # Everything that does not depend on the parents, for all bones at once: directions, the rest
     # and target frames, and the twisted rotations where the reference is usable.
-    aimed = (chain.mode == POINT) | (chain.mode == FRAME)
-    head_j, tail_j = np.where(aimed, chain.head, 0), np.where(aimed, chain.tail, 0)
-    directions = targets[:, tail_j] - targets[:, head_j]                     # (F, B, 3)
-    short = (np.linalg.norm(directions, axis=-1) < _EPS) & aimed
-    if short.any():
-        f, b = (int(i[0]) for i in np.nonzero(short))
-        raise InputError(f"frame {f}: bone '{chain.names[b]}' has its head and tail targets on one point")
+    # The rest frames do not depend on the pose: all bones at once.  The target frames are built
+    # bone by bone below, so a long series never holds (F, B, 3, 3) temporaries for every bone.
     rest_axes = np.where((chain.mode == FRAME)[:, None], chain.rest_dir, rest_rot[:, :, 1])
     rest_frames, rest_ok = _frames(rest_axes, chain.rest_ref)
-    with_ref = aimed & (chain.ref_a >= 0) & rest_ok
-    refs = targets[:, np.where(with_ref, chain.ref_b, 0)] - targets[:, np.where(with_ref, chain.ref_a, 0)]
-    target_frames, ok = _frames(directions, refs)
-    twisted = target_frames @ np.swapaxes(rest_frames, -1, -2) @ rest_rot
-    ok &= with_ref
+    with_ref = (chain.ref_a >= 0) & rest_ok
     for b in range(count):
         mode, p = chain.mode[b], chain.parent[b]
         carried = np.broadcast_to(rest_rot[b], (frames, 3, 3)) if p < 0 else \
@@ -241,11 +232,20 @@ def solve(chain: Chain, targets: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
             posed_rot[:, b], posed_pos[:, b] = rotation, head
             _basis(chain, b, p, rotation, head, posed_rot, posed_pos, bases, locs)
             continue
-        if ok[:, b].all():
-            rotation = twisted[:, b]
+        direction = targets[:, chain.tail[b]] - targets[:, chain.head[b]]
+        if (np.linalg.norm(direction, axis=-1) < _EPS).any():
+            f = int(np.flatnonzero(np.linalg.norm(direction, axis=-1) < _EPS)[0])
+            raise InputError(f"frame {f}: bone '{chain.names[b]}' has its head and tail targets on one point")
+        ok = np.zeros(frames, dtype=bool)
+        if with_ref[b]:
+            ref = targets[:, chain.ref_b[b]] - targets[:, chain.ref_a[b]]
+            target_frame, ok = _frames(direction, ref)
+            twisted = target_frame @ (rest_frames[b].T @ rest_rot[b])
+        if ok.all():
+            rotation = twisted
         else:   # no usable reference somewhere: the minimal swing of the carried frame there
-            swing = _swing(unit(carried @ (rest_rot[b].T @ unit(rest_axes[b]))), unit(directions[:, b])) @ carried
-            rotation = np.where(ok[:, b, None, None], twisted[:, b], swing)
+            swing = _swing(unit(carried @ (rest_rot[b].T @ unit(rest_axes[b]))), unit(direction)) @ carried
+            rotation = np.where(ok[:, None, None], twisted, swing) if ok.any() else swing
         if chain.share[b] < 1:
             turn[b] = fraction(rotation @ np.swapaxes(carried, -1, -2), float(chain.share[b]))
             rotation = turn[b] @ carried
