@@ -58,7 +58,7 @@ core_series = harness.submodule("core.series.sequence")
 motion = bvh_io.read_bvh(args.bvh)
 # keypoints that are not joints ride on the bones they belong to: virtual end sites added to the
 # skeleton (parent, offset in the parent's rest frame), so every one is rigid with its bone
-rest_left = np.sign(motion.offsets[motion.index("LHipJoint")][0]) * np.array([1.0, 0.0, 0.0])
+rest_left = np.sign(motion.offsets[motion.index("LeftHip")][0]) * np.array([1.0, 0.0, 0.0])   # CMU: +X
 rest_up = np.array([0.0, 1.0, 0.0])
 rest_fwd = np.cross(rest_left, rest_up)
 virtual = {}
@@ -170,6 +170,7 @@ def run(model_arg: str, used) -> tuple[dict, float]:
     loaded = keypoints.load(kp_dir, model=used, min_confidence=0.1)
     result = core_series.reconstruct_series(used, loaded.points, loaded.frames)
     errors = {g: [] for g in GROUPS}
+    errors["head (ear line)"] = []
     pipeline = []
     index = {n: i for i, n in enumerate(used.joints)}
     for i, frame in enumerate(1 + (result.frames - result.frames[0])):
@@ -180,6 +181,9 @@ def run(model_arg: str, used) -> tuple[dict, float]:
                 keyed = posed[b] - posed[a]
                 errors[group].append(float(angle(keyed, world(camera[b][i] - camera[a][i]))))
                 pipeline.append(float(angle(keyed, world(result.joints[i, index[b]] - result.joints[i, index[a]]))))
+        # the head bone turns exactly with the reconstructed ear line (checked by the tests): read it there
+        ears = result.joints[i, index["left_ear"]] - result.joints[i, index["right_ear"]]
+        errors["head (ear line)"].append(float(angle(ears, camera["left_ear"][i] - camera["right_ear"][i])))
     return errors, max(pipeline)
 
 
@@ -195,7 +199,7 @@ for label, (errors, worst) in runs.items():
           f"median {np.median(every):.1f} deg")
     for group, values in errors.items():
         values = np.array(values)
-        print(f"    {group:10s} mean {values.mean():5.1f} deg, median {np.median(values):5.1f} deg, "
+        print(f"    {group:15s} mean {values.mean():5.1f} deg, median {np.median(values):5.1f} deg, "
               f"90th percentile {np.percentile(values, 90):5.1f} deg")
     print(f"    keyed metarig vs the core's reconstruction: worst {worst:.2g} deg (the pipeline's own error)")
 print(f"  command: {os.path.basename(sys.executable)} tools/bench_metarig.py --bvh {args.bvh} --every {args.every} "

@@ -59,12 +59,17 @@ class Limit:
 
 @dataclass(frozen=True)
 class Twist:
-    """The lines of two segments, seen along the torso axis, differ by at most ``max_deg``."""
+    """The lines of two segments, seen along the torso axis, differ by at most ``max_deg``.
+
+    ``lines``, when given, are the two lines as joint pairs instead (the ear line, which is no
+    segment, against the shoulder line); ``first`` and ``second`` then only name them.
+    """
 
     first: str
     second: str
     max_deg: float
     weight: float = 1.0
+    lines: tuple[tuple[str, str], tuple[str, str]] | None = None
 
 
 @dataclass(frozen=True)

@@ -235,10 +235,20 @@ def _parse_prior(raw: Any, joints: set[str], segments: Sequence[Segment], where:
                             _positive(item.get("weight"), "limit 'weight'", where, 1.0)))
     twists = []
     for item in items("twists"):
+        max_deg = _positive(item.get("max_deg"), "twist 'max_deg'", where)
+        weight = _positive(item.get("weight"), "twist 'weight'", where, 1.0)
+        if "joints" in item:      # two lines given by their joints: [[a, b], [c, d]]
+            pairs = item["joints"]
+            if not isinstance(pairs, list) or len(pairs) != 2:
+                raise ModelError(f"{where}: twist 'joints' must be two [joint, joint] lines")
+            lines = tuple(_pair(pair, "twist 'joints' line", where) for pair in pairs)
+            for name in (n for line in lines for n in line):
+                if name not in joints:
+                    raise ModelError(f"{where}: twist 'joints' names unknown joint '{name}'")
+            twists.append(Twist("-".join(lines[0]), "-".join(lines[1]), max_deg, weight, lines))  # type: ignore[arg-type]
+            continue
         first, second = _pair(item.get("segments"), "twist 'segments'", where)
-        twists.append(Twist(seg(first, "twist segment"), seg(second, "twist segment"),
-                            _positive(item.get("max_deg"), "twist 'max_deg'", where),
-                            _positive(item.get("weight"), "twist 'weight'", where, 1.0)))
+        twists.append(Twist(seg(first, "twist segment"), seg(second, "twist segment"), max_deg, weight))
     rest = {}
     raw_rest = raw.get("rest", {})
     if not isinstance(raw_rest, dict):
@@ -299,7 +309,8 @@ def prior_to_dict(prior: Prior) -> dict[str, Any]:
         data["limits"] = [{"segment": l.segment, "toward": l.toward, "max_deg": l.max_deg,
                            "weight": l.weight} for l in prior.limits]
     if prior.twists:
-        data["twists"] = [{"segments": [t.first, t.second], "max_deg": t.max_deg,
+        data["twists"] = [{**({"joints": [list(t.lines[0]), list(t.lines[1])]} if t.lines else
+                              {"segments": [t.first, t.second]}), "max_deg": t.max_deg,
                            "weight": t.weight} for t in prior.twists]
     if prior.rest:
         data["rest"] = dict(prior.rest)

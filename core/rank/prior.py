@@ -68,7 +68,8 @@ def _indexed(model: Model) -> _Indexed | None:
                        np.sin(np.radians(h.tolerance_deg))))
     limits = [ends(l.segment) + (_direction_index(l.toward), np.radians(l.max_deg), l.weight)
               for l in prior.limits]
-    twists = [ends(t.first) + ends(t.second) + (np.radians(t.max_deg), t.weight) for t in prior.twists]
+    twists = [((j(t.lines[0][0]), j(t.lines[0][1]), j(t.lines[1][0]), j(t.lines[1][1])) if t.lines
+               else ends(t.first) + ends(t.second)) + (np.radians(t.max_deg), t.weight) for t in prior.twists]
 
     def columns(rows: list[tuple], count: int, floats: int) -> tuple[np.ndarray, ...]:
         if not rows:

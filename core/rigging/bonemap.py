@@ -164,10 +164,15 @@ def load(path: str | os.PathLike[str], model: Model) -> BoneMap:
 
 def default_root(model: Model, bone: str) -> RootDrive:
     """The root drive of ``model``: the root joint, the prior's up direction, and the line through
-    the joints the root is the midpoint of (the pelvic line), ordered right -> left."""
+    the joints the root is the midpoint of, or that hang from it (the pelvic line), ordered
+    right -> left."""
     prior = model.prior
     primary = prior.up if prior is not None else (model.tree[0].a, model.tree[0].b)
     pair = model.midpoints.get(model.root)
+    if pair is None and prior is not None:
+        # a root the layout observes (OpenPose's mid_hip): the left pair hanging from it
+        touching = {s.b if s.a == model.root else s.a for s in model.tree if model.root in (s.a, s.b)}
+        pair = next((p for p in prior.left if set(p) <= touching), None)
     if pair is None:
         seg = next(s for s in model.tree if model.root in (s.a, s.b))
         pair = (seg.a, seg.b)

@@ -159,7 +159,12 @@ def test_human_presets_have_shoulders_hips_and_a_prior(name):
         assert hinges[(f"{side}_thigh", f"{side}_foreleg")] == "backward"
     limits = {(l.segment, l.toward): l.max_deg for l in prior.limits}
     assert limits[("left_upper_arm", "backward")] == 60 and limits[("right_thigh", "backward")] == 30
-    assert [t.max_deg for t in prior.twists] == [45]
+    assert [t.max_deg for t in prior.twists if t.lines is None] == [45]
+    # layouts with a face: the ear and eye lines turn with the shoulders as little as they can
+    faces = [t.lines for t in prior.twists if t.lines is not None]
+    assert faces == ([] if "left_ear" not in model.joints else
+                     [(("right_ear", "left_ear"), ("right_shoulder", "left_shoulder")),
+                      (("right_eye", "left_eye"), ("right_shoulder", "left_shoulder"))])
     # the same Winter (2009) limb proportions in every human preset
     lengths = {s.name: s.length for s in model.segments}
     assert (lengths["left_upper_arm"], lengths["left_forearm"], lengths["left_thigh"],
