@@ -54,7 +54,9 @@ for value in values:
     core_rec.reconstruct(model, pixels, s=float(value), near=near)
     solve.append(time.perf_counter() - start)
 
-print(f"Blender {bpy.app.version_string}, {len(values)} slider updates of an {len(model.tree)}-bone rig:")
+rig = bpy.context.scene.photo_pose.figures[0].rig
+print(f"Blender {bpy.app.version_string}, {len(values)} slider updates of the generated {len(rig.data.bones)}-bone "
+      f"humanoid ({len(model.tree)} segments):")
 print(f"  one update (solve + re-pose): median {np.median(update) * 1e3:.3f} ms")
 print(f"  core solve alone:             median {np.median(solve) * 1e3:.3f} ms")
 print(f"  command: {os.path.basename(sys.executable)} tools/bench_blender.py")

@@ -1,4 +1,4 @@
-"""Headless Blender benchmark of a photo series: keypoints -> keyed 11-bone rig.
+"""Headless Blender benchmark of a photo series: keypoints -> the keyed generated humanoid.
 
 Run with a bpy venv (tools/setup.sh makes them):
   .venv-bpy-5.0.1/bin/python tools/bench_series.py [--frames 10000]
@@ -66,7 +66,8 @@ again = core_series.reconstruct_series(model, pixels, numbers)
 bake.bake(rig, model, frames, bake.targets(model, again, bake.Stage(1.75)))
 _, peak = tracemalloc.get_traced_memory()
 tracemalloc.stop()
-print(f"Blender {bpy.app.version_string}: {args.frames} frames -> keyed {len(model.tree)}-bone rig ({keys} keys)")
+print(f"Blender {bpy.app.version_string}: {args.frames} frames -> keyed {len(rig.data.bones)}-bone humanoid "
+      f"({keys} keys)")
 print(f"  series solve (near ends jointly over frames, {result.sweeps} sweeps): {t_solve:.3f} s")
 print(f"  world targets:                                     {t_targets:.3f} s")
 print(f"  bone solve + bulk F-Curve write:                   {t_bake:.3f} s")
