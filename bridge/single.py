@@ -177,19 +177,21 @@ def world_targets(fig: Any) -> tuple[Model, dict[str, Any]]:
                                                             depth(photo, result.model, s))
 
 
-def fit_rig(fig: Any) -> str:
+def fit_rig(fig: Any, bone_map: Any = None) -> str:
     """Size the figure to its mapped character: ``height`` becomes the rig's height for the model
     (:func:`bridge.bonemap.rig_height`), so the photo, the camera and the rig stay in register
-    whatever the rig's size.  The reconstruction keeps the model's lengths.  Returns what the
-    panel shows."""
+    whatever the rig's size.  The reconstruction keeps the model's lengths.  ``bone_map`` (default:
+    the figure's) is read before anything changes.  Returns what the panel shows."""
     model = model_of(fig)
     rig = fig.rig
-    bone_map = bonemap_io.map_of(fig, model) if rig is not None else None
-    if bone_map is None or rig.type != "ARMATURE":
+    if bone_map is None:
+        bone_map = bonemap_io.map_of(fig, model) if rig is not None else None
+    if bone_map is None or rig is None or rig.type != "ARMATURE":
         fig[figure.RIG_SIZE] = ""
         return ""
-    fig.height = bonemap_io.rig_height(rig, model, bone_map)
-    fig[figure.RIG_SIZE] = f"'{rig.name}' is {fig.height:.3g} m tall for this model: the photo is scaled to it"
+    height = bonemap_io.rig_height(rig, model, bone_map)       # may refuse: nothing written yet
+    fig.height = height
+    fig[figure.RIG_SIZE] = f"'{rig.name}' is {height:.3g} m tall for this model: the photo is scaled to it"
     return figure.rig_size(fig)
 
 

@@ -31,8 +31,8 @@ def _armature_ready(cls, context) -> bool:
 def _apply(self, context, fig, model, bone_map) -> None:
     """Put ``bone_map`` on the figure, size the photo to the rig, re-pose and report what fights
     the pose."""
+    size = single.fit_rig(fig, bone_map)      # reads the rig first: a refusal leaves the scene as it was
     bonemap_io.write_map(fig, model, bone_map)
-    size = single.fit_rig(fig)
     problems = bonemap_io.warnings(fig.rig, bone_map)
     try:
         single.repose(fig)
