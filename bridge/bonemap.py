@@ -23,6 +23,7 @@ import numpy as np
 
 from ..core.rigging import body, bonemap, posing
 from ..core.errors import InputError, PhotoPoseError
+from . import figure
 from .figure import base_model
 from ..core.model import Model
 from . import rig as rig_io
@@ -71,6 +72,15 @@ def resting_note(fig: Any) -> str:
         return ""
     why = "; ".join(sorted({parts[p].why for p in resting if parts[p].why}))
     return f"at rest: {', '.join(p.replace('_', ' ') for p in resting)} ({why})"
+
+
+def forget_map(fig: Any, model: Model) -> None:
+    """Drop the figure's bone map, the warnings about its rig and the rig's size note (the rig
+    is then a generated one, driven by itself)."""
+    write_map(fig, model, None)
+    fig.bone_map.clear()
+    figure.set_rig_warnings(fig, [])
+    fig[figure.RIG_SIZE] = ""
 
 
 def write_map(fig: Any, model: Model, bone_map: bonemap.BoneMap | None) -> None:

@@ -144,10 +144,7 @@ class PHOTOPOSE_OT_clear_map(bpy.types.Operator):
 
     def execute(self, context):
         fig = figure.active(context.scene)
-        bonemap_io.write_map(fig, figure.base_model(fig), None)
-        fig.bone_map.clear()
-        figure.set_rig_warnings(fig, [])
-        fig[figure.RIG_SIZE] = ""
+        bonemap_io.forget_map(fig, figure.base_model(fig))
         return {"FINISHED"}
 
 

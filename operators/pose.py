@@ -7,6 +7,7 @@ import bpy
 from bpy.props import FloatProperty, IntProperty, StringProperty
 
 from ..bridge import figure, series, single
+from ..bridge import bonemap as bonemap_io
 from ..bridge import rig as rig_io
 from ..core.errors import InputError
 from .common import NeedsFigure, figure_ready, figure_with, reports_errors
@@ -220,8 +221,12 @@ class PHOTOPOSE_OT_create_rig(bpy.types.Operator):
         single.solve(fig)  # refuse before creating anything when the markers can't be solved
         rig = rig_io.create_rig(context, model, fig.height, f"Photo Pose {model.name}")
         fig.rig = rig
+        if len(fig.bone_map):     # a map for another character: the generated rig drives itself
+            bonemap_io.forget_map(fig, figure.base_model(fig))
         single.repose(fig)
-        self.report({"INFO"}, f"created and posed '{rig.name}' ({len(model.tree)} bones)")
+        note = bonemap_io.resting_note(fig)
+        self.report({"INFO"}, f"created and posed '{rig.name}' ({len(rig.data.bones)} bones)"
+                    + (f"; {note}" if note else ""))
         return {"FINISHED"}
 
 

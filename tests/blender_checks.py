@@ -243,6 +243,9 @@ def check_bone_maps(r: dict) -> None:
     assert "'mixamorig:LeftElbow', 'mixamorig:RightThigh'" in r["missing_bones"][1] and r["missing_unchanged"]
     assert "'mixamorig:Spine2' is not a child of 'mixamorig:Spine'" in r["bad_chain_status"]
     assert r["good_chain_status"] == ""
+    assert r["recreate"][0] == ["FINISHED"] and "kept" not in r["recreate"][1]
+    assert r["recreated"]["map_cleared"] and r["recreated"]["humanoid"] and r["recreated"]["status"] == ""
+    assert r["recreated"]["in_register"] < 1.0
     warnings = " | ".join(r["warnings"])
     assert "non-uniform scale" in warnings and "'mixamorig:LeftForeArm' has constraints (COPY_ROTATION)" in warnings
     assert "'mixamorig:LeftForeArm' (left_forearm) is" in warnings and "fight the pose" in warnings

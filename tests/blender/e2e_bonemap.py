@@ -310,6 +310,13 @@ mixamo.pose.bones["mixamorig:LeftForeArm"].constraints.remove(con)
 mixamo.scale = (1.8, 1.8, 1.8)
 call(bpy.ops.photo_pose.auto_map)
 
+# Create Rig on a figure mapped to a character: the new humanoid drives itself, the old map goes
+out["recreate"] = call(bpy.ops.photo_pose.create_rig)
+out["recreated"] = {"map_cleared": not len(fig.bone_map), "status": fig.status,
+                    "humanoid": fig.rig.get("photo_pose_layout") == "humanoid", "in_register": check(fig, fig.rig)["reprojection_px"]}
+fig.rig = mixamo
+call(bpy.ops.photo_pose.auto_map)
+
 # the panel's draw code with a map (bpy as a module never draws)
 import fake_layout  # noqa: E402
 
