@@ -10,6 +10,8 @@ FROM="$ROOT/out/screenshots/${1:-trixie}"
 CACHE="${PHOTOPOSE_ROOT_CACHE:-/var/cache/photo-pose}"
 # source name -> docs name, crop (WxH+X+Y of the 1280x800 screen)
 SHOTS=(
+  "1-placing-joints.png 1-placing-joints.png 1280x800+0+0"
+  "4-create-rig.png 2-posed-rig.png 1280x800+0+0"
   "7-flip-near-end.png 3-flip-near-end.png 732x640+300+80"
   "8-drag-scale.png 4-drag-scale.png 732x640+300+80"
   "series-2-baked.png 7-series-baked.png 732x640+300+80"
