@@ -33,8 +33,10 @@ def export(context: bpy.types.Context, rig: bpy.types.Object, path: str, kind: s
                 o.select_set(False)
             rig.select_set(True)
             try:
+                # every frame's key as keyed: no curve simplification (its default drops keys and
+                # moves bones by a few hundredths of a degree)
                 result = bpy.ops.export_scene.fbx(filepath=path, use_selection=True, object_types={"ARMATURE"},
-                                                  bake_anim=True, add_leaf_bones=False,
+                                                  bake_anim=True, add_leaf_bones=False, bake_anim_simplify_factor=0.0,
                                                   bake_anim_use_all_actions=False, bake_anim_use_nla_strips=False)
             finally:
                 rig.select_set(False)

@@ -111,6 +111,8 @@ def check_series(r: dict) -> None:
     assert r["bvh_frames"] == 48 and r["bvh_vs_rig_deg"] < 0.05   # the BVH carries the rig's motion
     # a conventional hierarchy for retargeting: one root at the hips, position channels there only
     assert r["bvh_root"] == "hips" and r["bvh_roots"] == 1 and r["bvh_position_channels"] == ["hips"]
+    # and read back by Blender's own importers, BVH and FBX, the motion is the keyed rig's
+    assert r["bvh_imported_vs_rig_deg"] < 0.05 and r["fbx_imported_vs_rig_deg"] < 0.05, r
     parents = r["bvh_parents"]
     for child, parent in (("spine", "hips"), ("neck", "spine"), ("head", "neck"), ("left_clavicle", "spine"),
                           ("left_upper_arm", "left_clavicle"), ("left_hand", "left_forearm"),

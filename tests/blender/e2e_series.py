@@ -123,6 +123,35 @@ report["bvh_position_channels"] = [motion.names[j] for j, ch in enumerate(motion
                                    if any(c.endswith("position") for c in ch)]
 report["bvh_parents"] = {n: (motion.names[q] if q >= 0 else None) for n, q in zip(motion.names, motion.parents)}
 
+
+def imported_vs_rig(path: str, kind: str) -> float:
+    """Read an exported file back with Blender's own importer; the worst difference (degrees) of
+    the angles between bone directions, imported armature against the keyed rig."""
+    before = set(bpy.data.objects)
+    with contextlib.redirect_stdout(io.StringIO()):
+        if kind == "BVH":
+            bpy.ops.import_anim.bvh(filepath=path, rotate_mode="NATIVE")
+        else:
+            bpy.ops.import_scene.fbx(filepath=path, anim_offset=0.0)   # its default shifts keys by a frame
+    arm = next(o for o in set(bpy.data.objects) - before if o.type == "ARMATURE")
+    worst = 0.0
+    for frame in (1, 13, 30):
+        bpy.context.scene.frame_set(frame)
+        heads = {}
+        for owner in (arm, rig):
+            pb = owner.pose.bones
+            heads[owner.name] = {k: np.array(owner.matrix_world @ pb[v].head) - np.array(owner.matrix_world @ pb[k].head)
+                                 for k, v in BONES.items()}
+        a, b = heads[arm.name], heads[rig.name]
+        worst = max(worst, *(abs(angle(a[x], a[y]) - angle(b[x], b[y])) for x, y in PAIRS))
+    for obj in set(bpy.data.objects) - before:
+        bpy.data.objects.remove(obj)
+    return worst
+
+
+report["bvh_imported_vs_rig_deg"] = imported_vs_rig(bvh, "BVH")
+report["fbx_imported_vs_rig_deg"] = imported_vs_rig(fbx, "FBX")
+
 loaded = keypoints.load(sample_dir, model=model, min_confidence=0.1)
 result = core_series.reconstruct_series(model, loaded.points, loaded.frames)
 frames = 1 + (result.frames - result.frames[0])
