@@ -258,7 +258,8 @@ def check_bone_maps(r: dict) -> None:
     assert {"photo_pose.auto_map", "photo_pose.load_map", "photo_pose.save_map"} <= set(r["panel"]["operators"])
     series = r["series"]
     for key, root in (("mixamo", "mixamorig:Hips"), ("rigify_generated", "torso"), ("metarig_body25", "spine"),
-                      ("mixamo_body25", "mixamorig:Hips")):
+                      ("mixamo_body25", "mixamorig:Hips"), ("rigify_generated_coco17", "torso"),
+                      ("metarig_mediapipe", "spine")):
         entry = series[key]
         assert entry["code"] == 0, entry["stderr"]
         assert entry["keys_per_curve"] == [48] and root in entry["keyed"], key

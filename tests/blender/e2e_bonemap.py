@@ -350,7 +350,9 @@ series = {}
 for key, rig, source, model_name in (("mixamo", mixamo, preset, "taylor_human"),
                                      ("rigify_generated", rigify_rig, "auto", "taylor_human"),
                                      ("metarig_body25", metarig, "auto", "body25"),
-                                     ("mixamo_body25", mixamo, "auto", "body25")):
+                                     ("mixamo_body25", mixamo, "auto", "body25"),
+                                     ("rigify_generated_coco17", rigify_rig, "auto", "coco17"),
+                                     ("metarig_mediapipe", metarig, "auto", "mediapipe_pose")):
     if rig is None:
         continue
     err = io.StringIO()
