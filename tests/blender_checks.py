@@ -95,6 +95,11 @@ def check_single_photo(r: dict) -> None:
     assert r["second_photo"][0] == ["FINISHED"] and r["second_import"][0] == ["FINISHED"]
     assert r["figures"] == {"count": 2, "active": 1, "second_has_own_photo": True, "first_untouched": True}
     assert r["reload"] == {"photo": True, "markers": sorted(model.observed), "near": True, "s": True, "rig": True}
+    # a model without body roles: one bone per segment, on its markers
+    animal = r["animal"]
+    assert animal["add_photo"] == animal["import"] == animal["auto_near"] == ["FINISHED"], animal
+    assert animal["create_rig"][0] == ["FINISHED"] and animal["bones"] and not animal["humanoid"], animal
+    assert animal["reprojection_px"] < 0.5, animal
 
 
 def check_series(r: dict) -> None:

@@ -303,4 +303,31 @@ fig = bpy.context.scene.photo_pose.figures[0]
 near_before = [item.near_b for item in fig.segments]
 out["missing_photo"] = call(bpy.ops.photo_pose.auto_near_ends)
 out["missing_photo_unchanged"] = [item.near_b for item in fig.segments] == near_before
+# A model without body roles (the quadruped) gets one bone per segment, posed onto its markers.
+quadruped = core_model.load_model("quadruped")
+rest = {k: np.array(v) for k, v in harness.submodule("bridge.rig").rest_positions(quadruped, 1.0).items()}
+turn = np.array([[np.cos(0.5), -np.sin(0.5), 0], [np.sin(0.5), np.cos(0.5), 0], [0, 0, 1.0]])   # about up
+points = {}
+for name in quadruped.observed:
+    x, _, z = turn @ rest[name]
+    points[name] = [320 + 400 * x, 560 - 400 * z]
+animal = os.path.join(work, "animal.json")
+json.dump({"model": "quadruped", "image_size": [640, 640], "points": points}, open(animal, "w"))
+animal_photo = harness.make_photo(os.path.join(work, "animal.png"), 640, 640)
+out["animal"] = {"add_photo": call(bpy.ops.photo_pose.add_photo, filepath=animal_photo)[0]}
+fig = bpy.context.scene.photo_pose.figures[bpy.context.scene.photo_pose.figure_index]
+fig.model = "quadruped"
+out["animal"]["import"] = call(bpy.ops.photo_pose.import_keypoints, filepath=animal)[0]
+out["animal"]["auto_near"] = call(bpy.ops.photo_pose.auto_near_ends)[0]
+out["animal"]["create_rig"] = call(bpy.ops.photo_pose.create_rig)
+bpy.context.view_layer.update()
+rig = fig.rig
+out["animal"]["bones"] = sorted(b.name for b in rig.data.bones) == sorted(seg.name for seg in quadruped.tree)
+out["animal"]["humanoid"] = rig.get("photo_pose_layout") == "humanoid"
+posed = harness.submodule("bridge.bonemap").posed_joints(rig, quadruped)
+worst = 0.0
+for name, (u, v) in points.items():
+    p = world_to_camera_view(bpy.context.scene, fig.camera, Vector(posed[name]))
+    worst = max(worst, abs(p.x * 640 - u), abs((1 - p.y) * 640 - v))
+out["animal"]["reprojection_px"] = worst
 print("RESULT " + json.dumps(out))
