@@ -167,7 +167,16 @@ def batch(args: argparse.Namespace, progress: Callable[[str, int, int], None]) -
             "uncertain_frames": len({f.frame for f in result.flags if f.kind == "uncertain"}),
             "skipped": [str(f) for f in result.skipped],
             "warnings": list(loaded.warnings) + map_warnings + rig_warnings, "seconds": time.perf_counter() - start, "written": written,
-            "format": loaded.format}
+            "format": loaded.format, "at_rest": _at_rest(rig, model, bone_map)}
+
+
+def _at_rest(rig, model, bone_map) -> str:
+    """What the keyed rig keeps at rest for want of keypoints (``rig 'X' keeps at rest: ...``)."""
+    from .bridge import bonemap as bonemap_io
+
+    driving = bone_map if bone_map is not None else bonemap_io.driving_map(None, rig, model)
+    note = bonemap_io.resting(model, driving) if driving is not None else ""
+    return f"rig '{rig.name}' keeps {note}" if note else ""
 
 
 def _mapped(rig, model, source: str):
@@ -228,6 +237,8 @@ def main(argv: Sequence[str] | None = None, progress: Callable[[str, int, int], 
           f"{len(report['skipped'])} skipped; {report['seconds']:.2f} s")
     for path in report["written"]:
         print(f"photo_pose: wrote {path}")
+    if report["at_rest"]:
+        print(f"photo_pose: {report['at_rest']}")
     return 0
 
 

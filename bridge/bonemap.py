@@ -60,18 +60,25 @@ def driving_map(fig: Any, rig: Any, model: Model) -> bonemap.BoneMap | None:
     return found if found is not None else rig_io.own_map(rig, model)
 
 
+def resting(model: Model, bone_map: bonemap.BoneMap | None = None) -> str:
+    """``"at rest: head, left hand, ... (why)"``: the parts without keypoints (of those ``bone_map``
+    maps, when given), or ""."""
+    parts = body.body(model).parts
+    resting_ = [name for name, part in parts.items() if part.kind == body.REST
+                and (bone_map is None or name in bone_map.bones)]
+    if not resting_:
+        return ""
+    why = "; ".join(sorted({parts[p].why for p in resting_ if parts[p].why}))
+    return f"at rest: {', '.join(p.replace('_', ' ') for p in resting_)} ({why})"
+
+
 def resting_note(fig: Any) -> str:
     """What a rig keeps at rest for the figure's model (parts without keypoints), for the panel
     ("" when there is none, or no model to read)."""
     try:
-        parts = body.body(base_model(fig)).parts
+        return resting(base_model(fig))
     except PhotoPoseError:
         return ""
-    resting = [name for name, part in parts.items() if part.kind == body.REST]
-    if not resting:
-        return ""
-    why = "; ".join(sorted({parts[p].why for p in resting if parts[p].why}))
-    return f"at rest: {', '.join(p.replace('_', ' ') for p in resting)} ({why})"
 
 
 def forget_map(fig: Any, model: Model) -> None:

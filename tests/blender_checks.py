@@ -105,6 +105,8 @@ def check_single_photo(r: dict) -> None:
 def check_series(r: dict) -> None:
     """The assertions on ``tests/blender/e2e_series.py``'s report (any Blender build)."""
     assert r["batch_code"] == 0 and r["batch_files"] == [True, True, True]
+    # the batch says what the humanoid keeps at rest for want of keypoints (taylor_human has none of them)
+    assert "photo_pose: rig 'PhotoPoseRig' keeps at rest: head, left hand, right hand, left foot" in r["batch_stdout"]
     # the summary counts the flagged frames and those with near ends to check, as the core flags them
     assert f"{r['flagged_frames']} frames flagged ({r['uncertain_frames']} with near ends to check)" \
         in r["batch_summary"], r["batch_summary"]

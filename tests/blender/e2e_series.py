@@ -85,6 +85,7 @@ with contextlib.redirect_stdout(summary):
 sys.stdout.write(summary.getvalue())
 report["batch_code"] = code
 report["batch_summary"] = next((line for line in summary.getvalue().splitlines() if "photo_pose: done:" in line), "")
+report["batch_stdout"] = summary.getvalue()[-2000:]
 report["batch_files"] = [os.path.isfile(p) and os.path.getsize(p) > 0 for p in (blend, bvh, fbx)]
 rig = bpy.data.objects["PhotoPoseRig"]
 keys = keys_of(rig)
