@@ -203,6 +203,7 @@ CHAINS = {"rigify_metarig": {"spine": "spine.002, spine.003", "head": "spine.005
 #: Which human parts each layout has keypoints for (driven), the others are kept at rest.
 FACE = {"taylor_human": False, "body25": True, "coco17": True, "mediapipe_pose": True}
 TOES = {"taylor_human": False, "body25": True, "coco17": False, "mediapipe_pose": True}
+HANDS = {"taylor_human": False, "body25": False, "coco17": False, "mediapipe_pose": True}
 #: Rigs with the layout's proportions land every joint on its marker: the generated humanoid (made
 #: from the layout) and the Mixamo rig (built with taylor_human's); the metarig and Rigify's rig
 #: have their own proportions, so they are posed by direction and sized to the photo, not in register.
@@ -228,7 +229,8 @@ def check_bone_maps(r: dict) -> None:
             assert max(rig["point_deg"], rig["frame_deg"], rig["slider_deg"]) <= 0.01, (where, rig)
             assert rig["rest_ok"], where                          # parts without keypoints stay at rest
             assert ("head" in rig["driven"]) == FACE[layout] and ("left_foot" in rig["driven"]) == TOES[layout], where
-            assert {"left_hand", "right_hand", "left_toes", "right_toes"} <= set(rig["at_rest"]), where
+            assert {"left_toes", "right_toes"} <= set(rig["at_rest"]), where
+            assert ("left_hand" in rig["driven"]) == HANDS[layout], where
             clavicles = key != "rigify_generated"                  # Rigify's arms follow its chest
             assert ("left_clavicle" in rig["driven"]) == clavicles, where
             if (key, layout) in IN_REGISTER:
@@ -272,6 +274,7 @@ def check_bone_maps(r: dict) -> None:
         assert entry["keys_per_curve"] == [48] and root in entry["keyed"], key
         assert max(entry["point_deg"], entry["frame_deg"]) <= 0.01 and entry["rest_ok"], (key, entry)
     assert {"spine.004", "spine.005", "spine.006", "foot.L", "shoulder.L"} <= set(series["metarig_body25"]["keyed"])
+    assert {"hand.L", "hand.R", "foot.L"} <= set(series["metarig_mediapipe"]["keyed"])     # MediaPipe's hands
     assert series["constraint_code"] == 0
     assert "'mixamorig:LeftForeArm' has constraints (COPY_ROTATION)" in series["constraint_stderr"]
     # --map auto goes on when the limbs map (warning about the rest) and refuses a rig without a forearm

@@ -73,6 +73,16 @@ class Twist:
 
 
 @dataclass(frozen=True)
+class Align:
+    """``child`` tends to continue ``parent``'s direction: ``weight x (1 - cos) / 2`` of the angle
+    between them (a relaxed wrist: the hand goes on along the forearm)."""
+
+    parent: str
+    child: str
+    weight: float = 1.0
+
+
+@dataclass(frozen=True)
 class Learned:
     """A learned near-end prior (``core/rank/data/<network>.npz``) bound to a model.
 
@@ -99,3 +109,4 @@ class Prior:
     view: float = 0.0
     #: The learned prior, when the model has one; its network's scores are added to the terms above.
     learned: Learned | None = None
+    aligns: tuple[Align, ...] = ()

@@ -13,7 +13,7 @@ import numpy as np
 
 from .. import jsonio
 from ..errors import ModelError
-from .parts import LEARNED_JOINTS, TORSO_DIRECTIONS, Hinge, Learned, Limit, Prior, Segment, Twist
+from .parts import LEARNED_JOINTS, TORSO_DIRECTIONS, Align, Hinge, Learned, Limit, Prior, Segment, Twist
 
 
 def _name(value: Any, what: str, source: str) -> str:
@@ -249,6 +249,10 @@ def _parse_prior(raw: Any, joints: set[str], segments: Sequence[Segment], where:
             continue
         first, second = _pair(item.get("segments"), "twist 'segments'", where)
         twists.append(Twist(seg(first, "twist segment"), seg(second, "twist segment"), max_deg, weight))
+    aligns = []
+    for item in items("aligns"):
+        parent, child = seg(item.get("parent"), "align 'parent'"), seg(item.get("child"), "align 'child'")
+        aligns.append(Align(parent, child, _positive(item.get("weight"), "align 'weight'", where, 1.0)))
     rest = {}
     raw_rest = raw.get("rest", {})
     if not isinstance(raw_rest, dict):
@@ -259,11 +263,11 @@ def _parse_prior(raw: Any, joints: set[str], segments: Sequence[Segment], where:
     if not isinstance(view, dict) or set(view) - {"lower_end_farther"}:
         raise ModelError(f"{where}: 'view' must be {{\"lower_end_farther\": weight}}")
     view_weight = _positive(view.get("lower_end_farther"), "view 'lower_end_farther'", where, 0.0)
-    unknown = sorted(set(raw) - {"torso", "hinges", "limits", "twists", "rest", "view", "learned"})
+    unknown = sorted(set(raw) - {"torso", "hinges", "limits", "twists", "aligns", "rest", "view", "learned"})
     if unknown:
         raise ModelError(f"{where}: unknown key(s) {', '.join(map(repr, unknown))}")
     learned = _parse_learned(raw["learned"], joints, where) if "learned" in raw else None
-    return Prior(up, left, tuple(hinges), tuple(limits), tuple(twists), rest, view_weight, learned)
+    return Prior(up, left, tuple(hinges), tuple(limits), tuple(twists), rest, view_weight, learned, tuple(aligns))
 
 
 def _parse_learned(raw: Any, joints: set[str], where: str) -> Learned:
@@ -312,6 +316,8 @@ def prior_to_dict(prior: Prior) -> dict[str, Any]:
         data["twists"] = [{**({"joints": [list(t.lines[0]), list(t.lines[1])]} if t.lines else
                               {"segments": [t.first, t.second]}), "max_deg": t.max_deg,
                            "weight": t.weight} for t in prior.twists]
+    if prior.aligns:
+        data["aligns"] = [{"parent": a.parent, "child": a.child, "weight": a.weight} for a in prior.aligns]
     if prior.rest:
         data["rest"] = dict(prior.rest)
     if prior.view:

@@ -34,6 +34,7 @@ class _Indexed:
     hinge: tuple[np.ndarray, ...]    # parent a, parent b, child a, child b, bend, rest, weight, sin(tol)
     limit: tuple[np.ndarray, ...]    # a, b, toward, max (rad), weight
     twist: tuple[np.ndarray, ...]    # a1, b1, a2, b2, max (rad), weight
+    align: tuple[np.ndarray, ...]    # parent a, parent b, child a, child b, weight
     view: float
     view_segments: np.ndarray        # tree segments upright at rest (limbs, the torso axis)
 
@@ -79,9 +80,10 @@ def _indexed(model: Model) -> _Indexed | None:
         return tuple(np.array(c, dtype=np.intp) for c in cols[:count - floats]) + \
             tuple(np.array(c, dtype=float) for c in cols[count - floats:])
 
+    aligns = [ends(a.parent) + ends(a.child) + (a.weight,) for a in prior.aligns]
     return _Indexed((j(prior.up[0]), j(prior.up[1])), tuple((j(a), j(b)) for a, b in prior.left),
-                    columns(hinges, 8, 2), columns(limits, 5, 2), columns(twists, 6, 2), prior.view,
-                    _upright_segments(model))
+                    columns(hinges, 8, 2), columns(limits, 5, 2), columns(twists, 6, 2), columns(aligns, 5, 1),
+                    prior.view, _upright_segments(model))
 
 
 def _upright_segments(model: Model) -> np.ndarray:
@@ -139,19 +141,21 @@ def _carry(vector: np.ndarray, rest: np.ndarray, target: np.ndarray, fallback_ax
 
 
 def _select(idx: _Indexed, which: np.ndarray) -> _Indexed:
-    """The prior restricted to the terms ``which`` (a mask over hinges, limits, twists, view)."""
-    counts = [len(idx.hinge[0]), len(idx.limit[0]), len(idx.twist[0]), len(idx.view_segments) if idx.view else 0]
+    """The prior restricted to the terms ``which`` (a mask over hinges, limits, twists, aligns, view)."""
+    counts = [len(idx.hinge[0]), len(idx.limit[0]), len(idx.twist[0]), len(idx.align[0]),
+              len(idx.view_segments) if idx.view else 0]
     edges = np.cumsum([0] + counts)
-    masks = [which[edges[i]:edges[i + 1]] for i in range(4)]
+    masks = [which[edges[i]:edges[i + 1]] for i in range(5)]
     return _Indexed(idx.up, idx.left, tuple(c[masks[0]] for c in idx.hinge), tuple(c[masks[1]] for c in idx.limit),
-                    tuple(c[masks[2]] for c in idx.twist), idx.view if masks[3].any() else 0.0,
-                    idx.view_segments[masks[3]] if idx.view else idx.view_segments)
+                    tuple(c[masks[2]] for c in idx.twist), tuple(c[masks[3]] for c in idx.align),
+                    idx.view if masks[4].any() else 0.0,
+                    idx.view_segments[masks[4]] if idx.view else idx.view_segments)
 
 
 def term_values(model: Model, poses: np.ndarray | None, previous: np.ndarray | None = None,
                 which: np.ndarray | None = None, components: np.ndarray | None = None) -> np.ndarray:
-    """Every prior term of every pose, ``(..., T)``: hinges, limits, twists, then (with
-    ``previous``) one continuity term per tree segment.  :func:`penalty` is their sum.
+    """Every prior term of every pose, ``(..., T)``: hinges, limits, twists, aligns, the view
+    term, then (with ``previous``) one continuity term per tree segment.  :func:`penalty` is their sum.
 
     ``which`` (booleans over the terms without continuity, in that order)
     evaluates only those terms, in the same order.  ``components`` may give the
@@ -189,6 +193,11 @@ def term_values(model: Model, poses: np.ndarray | None, previous: np.ndarray | N
                 lines.append(_unit3(d - _dot3(d, up) * up))
             angle = np.arccos(np.clip(_dot3(lines[0], lines[1]), -1, 1))
             parts.append(weight * np.maximum(0.0, angle - max_rad))
+        pa, pb, ca, cb, weight = idx.align
+        if len(pa):
+            u = _unit3(comp[..., pb] - comp[..., pa])
+            w = _unit3(comp[..., cb] - comp[..., ca])
+            parts.append(weight * (1 - _dot3(u, w)) / 2)
         if idx.view and len(idx.view_segments):
             # Photos are taken from above the pelvis: an upright segment's lower end tends to be
             # the farther one (for a level segment seen from above it is the nearer one, so
@@ -247,6 +256,8 @@ def term_dependencies(model: Model, with_previous: bool = False) -> tuple[np.nda
         a1, b1, a2, b2 = idx.twist[:4]
         up = between(idx.up)
         deps += [up | between((a1[k], b1[k]), (a2[k], b2[k])) for k in range(len(a1))]
+        pa, pb, ca, cb = idx.align[:4]
+        deps += [between((pa[k], pb[k]), (ca[k], cb[k])) for k in range(len(pa))]
         if idx.view:
             deps += [{int(k)} for k in idx.view_segments]
     if with_previous:

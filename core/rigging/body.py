@@ -18,10 +18,14 @@ A *part* is what one bone, or a chain of bones, of an armature is driven by:
   ``*_clavicle``     shoulder centre -> shoulder (the spine)     the rig's own rest joints
   ``*_foot``         ankle -> toe keypoint (big -> small toe;    the rig's own rest joints (the toe
                      without a small toe, the shin)              bone's tail is the toe tip)
+  ``*_hand``         wrist -> the index and little fingers'      the hand bone's own axis; the little
+                     knuckles' centre (little -> index knuckle)  -> index knuckle line forward (palms
+                                                                 down or toward the thighs)
   =================  ==========================================  ======================================
 
-- parts a layout has no keypoints for (``head`` without a nose, ``*_foot`` without toes, the
-  hands and toes in every bundled layout) are :data:`REST` parts: their bones keep their rest pose
+- parts a layout has no keypoints for (``head`` without a nose, ``*_foot`` without toes,
+  ``*_hand`` without knuckles (MediaPipe Pose has them), the toes in every bundled layout) are
+  :data:`REST` parts: their bones keep their rest pose
   relative to their parents, and the bone map says so.
 
 Directions may end at a *derived* joint, the midpoint of two model joints (the ears' centre):
@@ -53,8 +57,8 @@ class Part:
 
     ``a -> b`` is the direction (joint names, possibly derived); ``ref`` the twist reference
     (two joints) or None.  FRAME parts' rest directions: ``rest`` is ``"rig"`` (the rig's rest
-    joints ``a``, ``b``) or a body direction (``"up"``), ``rest_ref`` likewise (``"rig"``, or a
-    body direction ``"left"``/``"right"``).  ``parent`` names the part whose bone a REST part's
+    joints ``a``, ``b``), ``"bone"`` (the bone's own axis) or a body direction (``"up"``),
+    ``rest_ref`` likewise (``"rig"``, or a body direction ``"left"``/``"right"``/``"forward"``).  ``parent`` names the part whose bone a REST part's
     bone hangs from, for messages; ``segment`` the model segment a POINT part is.
     """
 
@@ -141,7 +145,14 @@ def body(model: Model) -> Body:
         parts[f"{side}_clavicle"] = Part(f"{side}_clavicle", FRAME, neck, roles[f"{side}_shoulder"],
                                          (pelvis, neck))
     for side in SIDES:
-        parts[f"{side}_hand"] = Part(f"{side}_hand", REST, why="no hand keypoints")
+        index, pinky = _first(model, f"{side}_index"), _first(model, f"{side}_pinky")
+        if index is None or pinky is None:
+            parts[f"{side}_hand"] = Part(f"{side}_hand", REST, why="no hand keypoints")
+            continue
+        knuckles = f"{side}_knuckles"
+        derived[knuckles] = (index, pinky)
+        parts[f"{side}_hand"] = Part(f"{side}_hand", FRAME, roles[f"{side}_hand"], knuckles, (pinky, index),
+                                     rest="bone", rest_ref="forward")
     for side in SIDES:
         ankle = roles[f"{side}_foot"]
         toe = _first(model, f"{side}_big_toe", f"{side}_foot_index", f"{side}_toe")

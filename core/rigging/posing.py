@@ -413,7 +413,7 @@ def mapped_chain(model: Model, bone_map: "BoneMap", names: Sequence[str], parent
                     rest_ref[i] = np.asarray(rest_joints[part.ref[1]], float) - np.asarray(rest_joints[part.ref[0]], float)
                 continue
             mode[i], share[i] = FRAME, 1.0 / n
-            rest_dir[i] = rest_pair((part.a, part.b), part.rest, why)
+            rest_dir[i] = chain_rest[i, :3, 1] if part.rest == "bone" else rest_pair((part.a, part.b), part.rest, why)
             if part.ref is not None:
                 rest_ref[i] = rest_pair(part.ref, part.rest_ref, why)
         elif bone_map.root is not None and bone == bone_map.root.bone:

@@ -152,6 +152,13 @@ def layout_file(name: str) -> str:
     model = core_model.load_model(name)
     rename = RENAME.get(name, {})
     points = {j: walk_points.get(rename.get(j, j)) for j in model.observed}
+    for side in ("left", "right"):       # MediaPipe's hand points, on from the forearm in the image
+        if f"{side}_index" in points:
+            wrist, elbow = np.array(walk_points[f"{side}_wrist"]), np.array(walk_points[f"{side}_elbow"])
+            along = wrist - elbow
+            across = np.array([-along[1], along[0]])
+            for part, (f, g) in (("index", (0.33, 0.06)), ("pinky", (0.28, -0.06)), ("thumb", (0.30, 0.16))):
+                points[f"{side}_{part}"] = (wrist + f * along + g * across).tolist()
     path = os.path.join(work, f"{name}.json")
     json.dump({"model": name, "image_size": [480, 480], "points": points}, open(path, "w"))
     return path
@@ -189,14 +196,17 @@ def part_errors(rig, model, bone_map, world: dict) -> dict:
             report["point_deg"] = max(report["point_deg"], angle(got, want))
             continue
         delta = world_rotation(rig, last.matrix) @ world_rotation(rig, last.bone.matrix_local).T
-        rest_dir = words[part.rest] if part.rest != "rig" else rest[part.b] - rest[part.a]
+        first_rest = world_rotation(rig, rig.data.bones[bones[0]].matrix_local)
+        rest_dir = (first_rest[:, 1] if part.rest == "bone" else
+                    words[part.rest] if part.rest != "rig" else rest[part.b] - rest[part.a])
         report["frame_deg"] = max(report["frame_deg"], angle(delta @ rest_dir, want))
         if part.ref is not None:
             rest_ref = words[part.rest_ref] if part.rest_ref != "rig" else rest[part.ref[1]] - rest[part.ref[0]]
             got_ref, want_ref = delta @ rest_ref, targets[part.ref[1]] - targets[part.ref[0]]
             axis = want / np.linalg.norm(want)
-            report["frame_deg"] = max(report["frame_deg"], angle(got_ref - (got_ref @ axis) * axis,
-                                                                 want_ref - (want_ref @ axis) * axis))
+            flat = want_ref - (want_ref @ axis) * axis
+            if np.linalg.norm(flat) > 1e-6 * max(np.linalg.norm(want_ref), 1e-12):   # else no twist to follow
+                report["frame_deg"] = max(report["frame_deg"], angle(got_ref - (got_ref @ axis) * axis, flat))
     return report
 
 
@@ -330,9 +340,9 @@ except Exception as exc:  # noqa: BLE001 - reported to the test
 
 
 # ---------------------------------------------------------------- a series through --map
-def series_errors(rig, model, bone_map, height) -> dict:
+def series_errors(rig, model, bone_map, height, source) -> dict:
     """Worst part errors over the keyed frames of a batch run (every 5th frame)."""
-    loaded = keypoints.load(walk, model=model, min_confidence=0.1)
+    loaded = keypoints.load(source, model=model, min_confidence=0.1)
     result = core_series.reconstruct_series(model, loaded.points, loaded.frames)
     world = bake.targets(model, result, bake.Stage(height))
     frames = 1 + (result.frames - result.frames[0])
@@ -345,8 +355,32 @@ def series_errors(rig, model, bone_map, height) -> dict:
     return worst
 
 
+def mediapipe_csv() -> str:
+    """The walk as a plain CSV in mediapipe_pose's joints (OpenPose has no hand points: they are
+    put on from the forearm in the image, as for the single photo)."""
+    model = core_model.load_model("mediapipe_pose")
+    seq = keypoints.load(walk, model=body25, min_confidence=0.1)
+    rename = RENAME["mediapipe_pose"]
+    rows = ["frame,joint,u,v"]
+    for f, frame in enumerate(seq.frames):
+        at = {n: seq.points[f, i] for i, n in enumerate(body25.observed)}
+        for side in ("left", "right"):
+            wrist, elbow = at[f"{side}_wrist"], at[f"{side}_elbow"]
+            along = wrist - elbow
+            across = np.array([-along[1], along[0]])
+            for part, (a, b) in (("index", (0.33, 0.06)), ("pinky", (0.28, -0.06)), ("thumb", (0.30, 0.16))):
+                at[f"{side}_{part}"] = wrist + a * along + b * across
+        for name in model.observed:
+            u, v = at[rename.get(name, name)]
+            rows.append(f"{int(frame)},{name},{'' if u != u else f'{u:.3f}'},{'' if v != v else f'{v:.3f}'}")
+    path = os.path.join(work, "walk_mediapipe.csv")
+    open(path, "w").write("\n".join(rows) + "\n")
+    return path
+
+
 blend = os.path.join(work, "walk_mapped.blend")
 series = {}
+walk_csv = mediapipe_csv()
 for key, rig, source, model_name in (("mixamo", mixamo, preset, "taylor_human"),
                                      ("rigify_generated", rigify_rig, "auto", "taylor_human"),
                                      ("metarig_body25", metarig, "auto", "body25"),
@@ -356,8 +390,9 @@ for key, rig, source, model_name in (("mixamo", mixamo, preset, "taylor_human"),
     if rig is None:
         continue
     err = io.StringIO()
+    frames_in = walk_csv if model_name == "mediapipe_pose" else walk
     with contextlib.redirect_stderr(err), contextlib.redirect_stdout(io.StringIO()):
-        code = cli.main(["batch", "--keypoints", walk, "--model", model_name, "--rig", rig.name,
+        code = cli.main(["batch", "--keypoints", frames_in, "--model", model_name, "--rig", rig.name,
                          "--map", source, "--out", blend, "--quiet"])
     entry = {"code": code, "stderr": err.getvalue()[-800:]}
     if code == 0:
@@ -365,7 +400,7 @@ for key, rig, source, model_name in (("mixamo", mixamo, preset, "taylor_human"),
         bone_map = bonemap_io.detect(rig, model).map if source == "auto" else \
             harness.submodule("core.rigging.bonemap").load(source, model)
         keyed = harness.submodule("bridge.anim").keyed_frames(rig)
-        entry.update(series_errors(rig, model, bone_map, bonemap_io.rig_height(rig, model, bone_map)),
+        entry.update(series_errors(rig, model, bone_map, bonemap_io.rig_height(rig, model, bone_map), frames_in),
                      keyed=sorted({path.split('"')[1] for path, _ in keyed}),
                      keys_per_curve=sorted({len(v) for v in keyed.values()}))
     series[key] = entry

@@ -61,7 +61,9 @@ def test_every_layout_maps_limbs_head_clavicles_and_feet_onto_every_rig_family(m
         assert "left_clavicle" not in found.map.bones and "left_clavicle, right_clavicle kept at rest" in found.message()
     faces, toes = "left_ear" in model.joints, any("toe" in j or "foot_index" in j for j in model.joints)
     assert ("head" in found.at_rest) != faces and ("left_foot" in found.at_rest) != toes
-    assert {"left_hand", "right_hand", "left_toes", "right_toes"} <= set(found.at_rest)
+    hands = "left_index" in model.joints                    # MediaPipe Pose's knuckles
+    assert ("left_hand" in found.at_rest) != hands and {"left_toes", "right_toes"} <= set(found.at_rest)
+    assert ("left_hand" in found.map.bones)
     # the map round-trips through JSON and validates against the layout
     again = bonemap.BoneMap.from_dict(json.loads(json.dumps(found.map.to_dict())), model)
     assert again == found.map

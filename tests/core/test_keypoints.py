@@ -541,7 +541,8 @@ def test_mediapipe_list_of_frames_needs_and_uses_the_image_size(tmp_path):
     assert series.points[1, joint(series, "left_wrist")].tolist() == [320.0, 360.0]
     assert series.confidence[1, joint(series, "left_wrist")] == 0.4
     (dropped,) = [w for w in series.warnings if "dropped" in w]
-    assert "left_eye_inner" in dropped and "left_thumb" in dropped and "left_wrist" not in dropped
+    assert "left_eye_inner" in dropped and "left_wrist" not in dropped
+    assert "left_thumb" not in dropped          # the hand points drive the hands
     taylor = keypoints.load(path, image_size=(640, 480), model="taylor_human")
     assert taylor.points[0, joint(taylor, "left_hand")].tolist() == [160.0, 240.0]
     assert taylor.points[0, joint(taylor, "left_foot")].tolist() == [320.0, 240.0]

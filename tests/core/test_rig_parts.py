@@ -229,7 +229,8 @@ def test_point_bones_point_along_their_segments_and_rest_parts_stay_at_rest(seed
         np.testing.assert_allclose(turned, _unit(ext[:, chain.tail[b]] - ext[:, chain.head[b]]), atol=1e-9)
     parts = body.body(model).parts
     at_rest = {bone for p in found.bones if parts[p].kind == body.REST for bone in found.bones_of(p)}
-    assert {"left_hand", "right_hand", "left_toes", "right_toes"} <= at_rest
+    hands = "left_index" in model.joints            # MediaPipe Pose's knuckles drive the hands
+    assert {"left_toes", "right_toes"} <= at_rest and ("left_hand" in at_rest) != hands
     assert at_rest == {chain.names[b] for b in np.flatnonzero(chain.mode == posing.PASSIVE)}
     for bone in at_rest:
         assert (quats[:, chain.names.index(bone)] == [1.0, 0.0, 0.0, 0.0]).all(), bone
@@ -302,8 +303,11 @@ def test_each_preset_has_its_parts(model):
     faces, toes = "left_ear" in model.joints, "left_big_toe" in model.joints or "left_foot_index" in model.joints
     assert kinds["head"] == (body.FRAME if faces else body.REST)
     assert all(kinds[f"{s}_foot"] == (body.FRAME if toes else body.REST) for s in body.SIDES)
-    assert all(kinds[f"{s}_{p}"] == body.REST for s in body.SIDES for p in ("hand", "toes"))
-    assert b.derived == ({"ears_center": ("left_ear", "right_ear")} if faces else {})
+    assert all(kinds[f"{s}_toes"] == body.REST for s in body.SIDES)
+    assert all(kinds[f"{s}_hand"] == (body.FRAME if "left_index" in model.joints else body.REST)
+               for s in body.SIDES)
+    knuckles = {f"{s}_knuckles": (f"{s}_index", f"{s}_pinky") for s in body.SIDES} if "left_index" in model.joints else {}
+    assert b.derived == ({"ears_center": ("left_ear", "right_ear")} if faces else {}) | knuckles
     if faces:
         assert (parts["head"].a, parts["head"].b, parts["head"].ref) == (b.roles["shoulder_center"], "ears_center",
                                                                         ("right_ear", "left_ear"))

@@ -30,7 +30,8 @@ def test_the_human_presets_free_their_face_and_foot_segments_only():
     for name in ("body25", "coco17", "mediapipe_pose"):
         model = load_model(name)
         free = {seg.name for seg in model.tree if not seg.scale}
-        assert free and all(n.startswith("head_") or n.endswith(("_foot", "_heel_bone", "_toes")) for n in free)
+        assert free and all(n.startswith(("head_", "left_hand_", "right_hand_")) or
+                            n.endswith(("_foot", "_heel_bone", "_toes")) for n in free)
         assert {"left_thigh", "spine", "left_forearm"}.isdisjoint(free)
     assert all(seg.scale for seg in load_model("taylor_human").tree)
 
