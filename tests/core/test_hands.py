@@ -82,3 +82,16 @@ def test_align_terms_round_trip_and_name_their_segments():
     data["prior"]["aligns"][0]["child"] = "left_tentacle"
     with pytest.raises(ModelError, match="left_tentacle"):
         Model.from_dict(data)
+
+
+def test_a_layout_with_a_nose_but_no_eyes_or_ears_still_turns_the_head():
+    data = load_model("coco17").to_dict()
+    face = {"left_eye", "right_eye", "left_ear", "right_ear"}
+    data["name"] = "coco_nose"
+    data["joints"] = [j for j in data["joints"] if j not in face]
+    data["segments"] = [s for s in data["segments"] if not set(s["joints"]) & face]
+    data["prior"]["twists"] = [t for t in data["prior"]["twists"] if "joints" not in t]
+    model = Model.from_dict(data)
+    head = body.body(model).parts["head"]
+    assert (head.kind, head.a, head.b) == (body.FRAME, "shoulder_center", "nose")
+    assert head.ref == ("right_shoulder", "left_shoulder") and body.body(model).derived == {}
