@@ -1,6 +1,10 @@
 """From a reconstruction to an armature: which bone follows which segment, and how it turns.
 
-- :mod:`.bonemap`: bone maps, their detection from bone names (``rigmaps/*.json``), lengths from a rig;
+- :mod:`.body`: what a bone follows: the segments, and for human models the head, clavicles, feet
+  and hands (frames of two directions) or nothing (at rest, without keypoints);
+- :mod:`.humanoid`: the generated rig of a human model, a conventional humanoid in rest;
+- :mod:`.bonemap`: bone maps (chains included), their detection from bone names
+  (``rigmaps/*.json``), the rig's rest joints and size;
 - :mod:`.posing`: bone rotations pointing a chain at joint positions, vectorized over frames;
 - :mod:`.proportions`: a subject's proportions estimated from a series.
 
