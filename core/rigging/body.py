@@ -58,8 +58,8 @@ class Part:
     ``a -> b`` is the direction (joint names, possibly derived); ``ref`` the twist reference
     (two joints) or None.  FRAME parts' rest directions: ``rest`` is ``"rig"`` (the rig's rest
     joints ``a``, ``b``), ``"bone"`` (the bone's own axis) or a body direction (``"up"``),
-    ``rest_ref`` likewise (``"rig"``, or a body direction ``"left"``/``"right"``/``"forward"``).  ``parent`` names the part whose bone a REST part's
-    bone hangs from, for messages; ``segment`` the model segment a POINT part is.
+    ``rest_ref`` likewise (``"rig"``, or a body direction ``"left"``/``"right"``/``"forward"``).
+    ``why`` says why a REST part has no keypoints.
     """
 
     name: str
@@ -69,7 +69,6 @@ class Part:
     ref: tuple[str, str] | None = None
     rest: str = "rig"
     rest_ref: str = "rig"
-    segment: str | None = None
     why: str = ""
 
 
@@ -90,18 +89,27 @@ class Body:
     def joint_index(self, name: str) -> int:
         return self.joints.index(name)
 
+    def derived_pairs(self) -> tuple[tuple[int, int], ...]:
+        """The derived joints as index pairs into the model's joints."""
+        j = self.model.joint_index
+        return tuple((j(p), j(q)) for p, q in self.derived.values())
+
     def extend(self, positions: np.ndarray) -> np.ndarray:
         """Joint positions ``(..., J, 3)`` -> ``(..., J + derived, 3)`` with the derived joints."""
-        positions = np.asarray(positions, dtype=float)
-        if not self.derived:
-            return positions
-        extra = [(positions[..., self.model.joint_index(p), :] + positions[..., self.model.joint_index(q), :]) / 2
-                 for p, q in self.derived.values()]
-        return np.concatenate([positions, np.stack(extra, axis=-2)], axis=-2)
+        return append_midpoints(positions, self.derived_pairs())
 
     def driven(self) -> list[str]:
         """Parts with keypoints (POINT and FRAME), in order."""
         return [name for name, part in self.parts.items() if part.kind != REST]
+
+
+def append_midpoints(positions: np.ndarray, pairs: "tuple[tuple[int, int], ...]") -> np.ndarray:
+    """Joint positions ``(..., J, 3)`` with the midpoints of joint index ``pairs`` appended."""
+    positions = np.asarray(positions, dtype=float)
+    if not pairs:
+        return positions
+    mids = [(positions[..., p, :] + positions[..., q, :]) / 2 for p, q in pairs]
+    return np.concatenate([positions, np.stack(mids, axis=-2)], axis=-2)
 
 
 def _roles(model: Model) -> dict[str, str] | None:
@@ -202,7 +210,7 @@ def _segment_parts(model: Model) -> dict[str, Part]:
     for k, seg in enumerate(model.tree):
         other = tree.secondary[k]
         ref = (model.tree[other].a, model.tree[other].b) if other >= 0 else None
-        out[seg.name] = Part(seg.name, POINT, seg.a, seg.b, ref, segment=seg.name)
+        out[seg.name] = Part(seg.name, POINT, seg.a, seg.b, ref)
     return out
 
 

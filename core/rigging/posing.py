@@ -201,9 +201,7 @@ def solve(chain: Chain, targets: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         raise InputError(f"targets must be (frames, joints, 3), got shape {targets.shape}")
     if not np.isfinite(targets).all():
         raise InputError("targets contain NaN or infinite coordinates")
-    if chain.derived:
-        mids = np.stack([(targets[:, p] + targets[:, q]) / 2 for p, q in chain.derived], 1)
-        targets = np.concatenate([targets, mids], 1)
+    targets = body_parts.append_midpoints(targets, chain.derived)
     frames, count = targets.shape[0], len(chain.names)
     rest_rot = chain.rest[:, :3, :3]
     posed_rot = np.empty((frames, count, 3, 3))
@@ -389,7 +387,6 @@ def mapped_chain(model: Model, bone_map: "BoneMap", names: Sequence[str], parent
             return frame_word(word, why)
         return joint(pair[1], why) - joint(pair[0], why)
 
-    first_of: dict[str, str] = {part: bone for part, bone in bone_map.bones.items()}
     for i, bone in enumerate(order):
         if bone in member:
             name, k, n = member[bone]
@@ -398,7 +395,7 @@ def mapped_chain(model: Model, bone_map: "BoneMap", names: Sequence[str], parent
             if part.kind == body_parts.REST:
                 continue
             if k:
-                mode[i], lead[i], share[i] = FOLLOW, where[first_of[name]], 1.0 / n
+                mode[i], lead[i], share[i] = FOLLOW, where[bone_map.bones[name]], 1.0 / n
                 continue
             head[i], tail[i] = parts.joint_index(part.a), parts.joint_index(part.b)
             if part.ref is not None:
@@ -428,7 +425,7 @@ def mapped_chain(model: Model, bone_map: "BoneMap", names: Sequence[str], parent
             offset[i] = chain_rest[i, :3, 3] - joint(drive.joint, why)
     conn = np.array([bool(connected[index[b]]) and parent_of.get(b) is not None for b in order], dtype=bool)
     parent = np.array([where[parent_of[b]] if parent_of.get(b) is not None else -1 for b in order], dtype=np.intp)
-    derived = tuple((model.joint_index(p), model.joint_index(q)) for p, q in parts.derived.values())
+    derived = parts.derived_pairs()
     return Chain(tuple(order), parent, chain_rest, head, tail, ref_a, ref_b, rest_ref, conn,
                  mode=mode, offset=offset, anchor=anchor, rest_dir=rest_dir, lead=lead, share=share,
                  derived=derived)

@@ -145,6 +145,19 @@ RENAME = {"taylor_human": {"left_hand": "left_wrist", "right_hand": "right_wrist
           "mediapipe_pose": {"left_foot_index": "left_big_toe", "right_foot_index": "right_big_toe"}}
 
 
+def hand_points(at: dict) -> dict:
+    """MediaPipe's pinky, index and thumb points for OpenPose pixels ``at`` (which have none): on
+    from each forearm in the image."""
+    out = {}
+    for side in ("left", "right"):
+        wrist, elbow = np.asarray(at[f"{side}_wrist"], float), np.asarray(at[f"{side}_elbow"], float)
+        along = wrist - elbow
+        across = np.array([-along[1], along[0]])
+        for part, (a, b) in (("index", (0.33, 0.06)), ("pinky", (0.28, -0.06)), ("thumb", (0.30, 0.16))):
+            out[f"{side}_{part}"] = wrist + a * along + b * across
+    return out
+
+
 def layout_file(name: str) -> str:
     """The walk's frame 12 in layout ``name`` (reconstruct-input JSON); taylor_human: the sample."""
     if name == "taylor_human":
@@ -152,13 +165,8 @@ def layout_file(name: str) -> str:
     model = core_model.load_model(name)
     rename = RENAME.get(name, {})
     points = {j: walk_points.get(rename.get(j, j)) for j in model.observed}
-    for side in ("left", "right"):       # MediaPipe's hand points, on from the forearm in the image
-        if f"{side}_index" in points:
-            wrist, elbow = np.array(walk_points[f"{side}_wrist"]), np.array(walk_points[f"{side}_elbow"])
-            along = wrist - elbow
-            across = np.array([-along[1], along[0]])
-            for part, (f, g) in (("index", (0.33, 0.06)), ("pinky", (0.28, -0.06)), ("thumb", (0.30, 0.16))):
-                points[f"{side}_{part}"] = (wrist + f * along + g * across).tolist()
+    if "left_index" in points:
+        points.update({k: v.tolist() for k, v in hand_points(walk_points).items()})
     path = os.path.join(work, f"{name}.json")
     json.dump({"model": name, "image_size": [480, 480], "points": points}, open(path, "w"))
     return path
@@ -364,12 +372,7 @@ def mediapipe_csv() -> str:
     rows = ["frame,joint,u,v"]
     for f, frame in enumerate(seq.frames):
         at = {n: seq.points[f, i] for i, n in enumerate(body25.observed)}
-        for side in ("left", "right"):
-            wrist, elbow = at[f"{side}_wrist"], at[f"{side}_elbow"]
-            along = wrist - elbow
-            across = np.array([-along[1], along[0]])
-            for part, (a, b) in (("index", (0.33, 0.06)), ("pinky", (0.28, -0.06)), ("thumb", (0.30, 0.16))):
-                at[f"{side}_{part}"] = wrist + a * along + b * across
+        at.update(hand_points(at))
         for name in model.observed:
             u, v = at[rename.get(name, name)]
             rows.append(f"{int(frame)},{name},{'' if u != u else f'{u:.3f}'},{'' if v != v else f'{v:.3f}'}")
