@@ -87,7 +87,7 @@ def forget_map(fig: Any, model: Model) -> None:
     write_map(fig, model, None)
     fig.bone_map.clear()
     figure.set_rig_warnings(fig, [])
-    fig[figure.RIG_SIZE] = ""
+    figure.set_rig_size(fig, "")
 
 
 def write_map(fig: Any, model: Model, bone_map: bonemap.BoneMap | None) -> None:

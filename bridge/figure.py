@@ -91,6 +91,10 @@ def rig_size(fig: Any) -> str:
     return str(fig.get(RIG_SIZE, ""))
 
 
+def set_rig_size(fig: Any, text: str) -> None:
+    fig[RIG_SIZE] = text
+
+
 def rig_warnings(fig: Any) -> list[str]:
     return [str(w) for w in fig.get(RIG_WARNINGS, [])]
 

@@ -187,11 +187,11 @@ def fit_rig(fig: Any, bone_map: Any = None) -> str:
     if bone_map is None:
         bone_map = bonemap_io.map_of(fig, model) if rig is not None else None
     if bone_map is None or rig is None or rig.type != "ARMATURE":
-        fig[figure.RIG_SIZE] = ""
+        figure.set_rig_size(fig, "")
         return ""
     height = bonemap_io.rig_height(rig, model, bone_map)       # may refuse: nothing written yet
     fig.height = height
-    fig[figure.RIG_SIZE] = f"'{rig.name}' is {height:.3g} m tall for this model: the photo is scaled to it"
+    figure.set_rig_size(fig, f"'{rig.name}' is {height:.3g} m tall for this model: the photo is scaled to it")
     return figure.rig_size(fig)
 
 
