@@ -20,7 +20,7 @@ skipped and reported, never invented.
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from typing import Any, Iterator, Mapping
 
 import numpy as np
@@ -31,7 +31,7 @@ from .swaps import fix_swaps
 from ..errors import InferenceError, InputError, ScaleError
 from ..model import Model
 from ..rank.prior import CONTINUITY_WEIGHT
-from ..solve import occlusion, solver
+from ..solve import occlusion, perspective, solver
 from ..rank import learned, ranking
 
 #: What a series does with left/right labels a detector swapped (:mod:`.swaps`).
@@ -83,6 +83,13 @@ class Series:
     near_confidence: np.ndarray | None = None
     #: (F, S) near ends worth checking first: uncertain, clearly foreshortened, not set by hand
     check_first: np.ndarray | None = None
+    #: the pinhole camera's focal length (px) and principal point (px) of a perspective series;
+    #: None: scaled orthography.  Then ``joints`` are the pinhole camera's frame (metric ``x, y``
+    #: about the principal ray) shifted so that the root has ``z = 0``; ``depth`` ``(F,)`` is the
+    #: root's distance from the camera (model units): the camera frame is ``joints - (0, 0, depth)``.
+    focal: float | None = None
+    principal: tuple[float, float] | None = None
+    depth: np.ndarray | None = None
 
     def flagged_frames(self) -> list[int]:
         return sorted({f.frame for f in self.flags})
@@ -110,6 +117,12 @@ def scales(model: Model, plane: np.ndarray, frames: np.ndarray, policy: Any = "m
     """
     low, limiting = solver.s_min(model, plane)
     low = np.maximum(low, occlusion.reach_s_min(model, plane))
+    return _policy(model, low, limiting, frames, policy, window, overrides), low, limiting
+
+
+def _policy(model: Model, low: np.ndarray, limiting: np.ndarray, frames: np.ndarray, policy: Any,
+            window: int, overrides: Mapping[int, float] | None) -> np.ndarray:
+    """``s`` per frame under ``policy`` (see :func:`scales`) from each frame's ``s_min`` ``low``."""
     count = len(low)
     if isinstance(policy, str) and policy == "min":
         s = low.copy()
@@ -145,7 +158,7 @@ def scales(model: Model, plane: np.ndarray, frames: np.ndarray, policy: Any = "m
         seg = model.tree[int(limiting[f])]
         raise ScaleError(f"frame {_frame_label(frames, f)}: s = {s[f]:.6g} is below s_min = {low[f]:.6g}, "
                          f"set by segment '{seg.name}'", segment=seg.name, s_min=float(low[f]))
-    return s, low, limiting
+    return s
 
 
 def _directions(model: Model, plane: np.ndarray, s: np.ndarray) -> np.ndarray:
@@ -305,6 +318,7 @@ def steps(model: Model, pixels: np.ndarray, frames: np.ndarray | None = None, s:
           near_overrides: Mapping[int, Mapping[str, str]] | None = None,
           s_overrides: Mapping[int, float] | None = None,
           confidence: np.ndarray | None = None, confidence_drop: float = 0.25, swaps: str = "fix",
+          focal: float | None = None, principal: Any = None,
           ) -> Iterator[tuple[str, int, int]]:
     """Generator reconstructing a series; yields ``(stage, done, total)``, returns a :class:`Series`.
 
@@ -315,6 +329,14 @@ def steps(model: Model, pixels: np.ndarray, frames: np.ndarray | None = None, s:
     below the series' median.  ``swaps`` (:data:`SWAP_POLICIES`): left/right labels a detector
     exchanged are put back (``"fix"``, flagged), only flagged, or left alone.  Dropping the
     generator early changes nothing.
+
+    With ``focal`` (pixels; ``principal`` default: the keypoints' bounding-box centre) the
+    camera is a pinhole: near ends, hidden joints and flags are chosen in the orthographic
+    approximation, then every frame is solved exactly through the pinhole
+    (:func:`core.solve.perspective.solve`) with those near ends, ``s`` (the image scale at the
+    solver's anchor, ``focal / s`` its depth) from the scale policy over the perspective
+    ``s_min``.  The root's depth per frame is the result's ``depth``: root motion toward and away
+    from the camera.
     """
     pixels = solver.as_points(model, pixels, allow_missing=True)
     count = len(pixels)
@@ -328,6 +350,9 @@ def steps(model: Model, pixels: np.ndarray, frames: np.ndarray | None = None, s:
         raise InputError(f"continuity weight must be a finite number >= 0, got {continuity!r}")
     if swaps not in SWAP_POLICIES:
         raise InputError(f"swaps must be one of {', '.join(SWAP_POLICIES)}, got {swaps!r}"[:200])
+    if focal is not None:
+        centre = perspective.default_principal(pixels) if principal is None else principal
+        focal, centre = perspective.check_camera(focal, centre)
     swap_flags: list[Flag] = []
     if swaps != "off":
         order, found = fix_swaps(model, pixels)
@@ -339,6 +364,55 @@ def steps(model: Model, pixels: np.ndarray, frames: np.ndarray | None = None, s:
             pixels = np.take_along_axis(pixels, order[..., None], 1)
             if confidence is not None:
                 confidence = np.take_along_axis(np.asarray(confidence, float), order, 1)
+    options = dict(s=s, aspect=aspect, continuity=continuity, window=window, near_overrides=near_overrides,
+                   s_overrides=s_overrides, confidence=confidence, confidence_drop=confidence_drop)
+    result = yield from _solve(model, pixels, frames, swap_flags, **options)
+    if focal is None:
+        return result
+    return (yield from _perspective(model, pixels[np.searchsorted(frames, result.frames)], result, s, window,
+                                    s_overrides, focal, centre, aspect))
+
+
+def _perspective(model: Model, observed: np.ndarray, ortho: Series, policy: Any, window: int,
+                 s_overrides: Mapping[int, float] | None, focal: float, centre: np.ndarray, aspect: float,
+                 ) -> Iterator[tuple[str, int, int]]:
+    """The perspective series: ``ortho``'s near ends and hidden joints (chosen in the orthographic
+    approximation), joints from the exact pinhole solver (:func:`core.solve.perspective.solve`) at
+    ``s`` from ``policy`` over the perspective ``s_min``; a frame the pinhole cannot fit with these
+    near ends keeps its orthographic pose and is flagged."""
+    yield "perspective", 0, 2
+    count = len(ortho.frames)
+    pixels = observed.copy()
+    hidden = np.isnan(pixels[..., 0])
+    if hidden.any():  # the inferred joints' pixels: the orthographic pose seen through the pinhole
+        at_depth = perspective.camera_frame(ortho.joints, ortho.s, focal, centre, aspect)
+        seen = perspective.project(at_depth[:, :len(model.observed)], focal, centre, aspect)
+        pixels[hidden] = seen[hidden]
+    low = perspective.s_min(model, pixels, focal, centre, ortho.near, aspect)
+    scale = _policy(model, low, np.zeros(count, np.intp), ortho.frames, policy, window, s_overrides)
+    camera, ok = perspective.solve(model, pixels, focal, centre, scale, ortho.near, aspect, strict=False)
+    yield "perspective", 1, 2
+    fallback = perspective.camera_frame(ortho.joints, ortho.s, focal, centre, aspect)
+    camera = np.where(ok[:, None, None], camera, fallback)
+    root = model.joint_index(model.root)
+    depth = -camera[:, root, 2]
+    joints = camera.copy()
+    joints[..., 2] += depth[:, None]
+    scale = np.where(ok, scale, ortho.s)
+    flags = list(ortho.flags) + [Flag(int(ortho.frames[f]), "camera", "no depth lets every segment reach its "
+                                      "joint's viewing ray with these near ends: solved in scaled orthography")
+                                 for f in np.flatnonzero(~ok)]
+    yield "perspective", 2, 2
+    return replace(ortho, joints=joints, s=scale, s_min=np.where(ok, low, ortho.s_min),
+                   flags=tuple(sorted(flags, key=lambda x: (x.frame, x.kind))), focal=focal,
+                   principal=(float(centre[0]), float(centre[1])), depth=depth)
+
+
+def _solve(model: Model, pixels: np.ndarray, frames: np.ndarray, swap_flags: list[Flag], s: Any,
+           aspect: float, continuity: float, window: int,
+           near_overrides: Mapping[int, Mapping[str, str]] | None, s_overrides: Mapping[int, float] | None,
+           confidence: np.ndarray | None, confidence_drop: float) -> Iterator[tuple[str, int, int]]:
+    """The orthographic series of :func:`steps` on checked, swap-fixed ``pixels``."""
     plane = solver.image_plane(model, pixels, aspect)
     skipped: list[Flag] = []
     keep = _usable(model, plane)

@@ -283,3 +283,40 @@ def camera_to_model(model: Model, joints: np.ndarray) -> np.ndarray:
     shifted = joints.copy()
     shifted[..., 2] -= joints[..., root:root + 1, 2]
     return shifted
+
+
+# ---------------------------------------------------------------- the camera of a series
+def project(camera: np.ndarray, focal: float, principal: np.ndarray, aspect: float = 1.0) -> np.ndarray:
+    """Pixels ``(..., 2)`` of camera-frame points ``(..., 3)`` (camera at the origin looking down ``-z``)."""
+    depth = -camera[..., 2]
+    return np.stack([principal[0] + focal * camera[..., 0] / depth / aspect,
+                     principal[1] - focal * camera[..., 1] / depth], -1)
+
+
+def default_principal(pixels: np.ndarray, image_size: tuple[int, int] | None = None) -> np.ndarray:
+    """The principal point: the image's centre when its size is known, else the centre of the
+    keypoints' bounding box over every frame."""
+    if image_size is not None:
+        return np.array([image_size[0] / 2.0, image_size[1] / 2.0])
+    finite = pixels[np.isfinite(pixels).all(-1)]
+    if not len(finite):
+        raise InputError("no located joint to centre the camera on")
+    return 0.5 * (finite.min(0) + finite.max(0))
+
+
+def check_camera(focal: float, principal) -> tuple[float, np.ndarray]:
+    """A focal length (px, positive, finite) and a principal point (two finite numbers), checked."""
+    return _check(focal, principal)
+
+
+def camera_frame(joints: np.ndarray, s: np.ndarray, focal: float, principal: np.ndarray,
+                 aspect: float = 1.0) -> np.ndarray:
+    """Joints ``(F, J, 3)`` as the orthographic solver gives them (root at ``z = 0``, ``x, y`` the
+    image plane ``(u * aspect, -v)`` over ``s``) moved into the pinhole camera's frame (camera at
+    the origin looking down ``-z``, ``x`` right, ``y`` up): the root at depth ``focal / s``."""
+    s = np.asarray(s, dtype=float).reshape(-1)
+    out = joints.astype(float).copy()
+    out[..., 0] -= principal[0] * aspect / s[:, None]
+    out[..., 1] += principal[1] / s[:, None]
+    out[..., 2] -= (focal / s)[:, None]
+    return out
