@@ -46,6 +46,19 @@ def _parser() -> argparse.ArgumentParser:
                        "as the limbs map); the reconstruction keeps the model's human proportions, the "
                        "rig is posed by direction and its size read from its bones")
     batch.add_argument("--height", type=float, default=1.75, help="real height of a generated rig, metres")
+    camera = batch.add_mutually_exclusive_group()
+    camera.add_argument("--lens", default=None, metavar="MM[:SENSOR_MM]",
+                        help="the camera's lens: a 35 mm-equivalent focal length (a phone's main camera: "
+                        "about 26), or focal length and sensor width in mm; needs the image size (from "
+                        "the keypoint files or --photo)")
+    camera.add_argument("--focal", type=float, default=None, metavar="PX",
+                        help="the camera's focal length in pixels")
+    batch.add_argument("--photo", default=None, metavar="IMAGE",
+                       help="a photo of the series (the first): its size gives the principal point and, "
+                       "without --lens/--focal, its EXIF the lens; no lens at all: scaled orthography")
+    batch.add_argument("--lengths", default="estimated", choices=["estimated", "preset"],
+                       help="relative lengths to solve with: the subject's estimated from the series "
+                       "(default; the preset's where the estimate is weak) or the preset's human proportions")
     batch.add_argument("--fps", type=int, default=None, help="scene frame rate (default: keep the scene's)")
     batch.add_argument("--frame-start", type=int, default=1, help="scene frame of the first keypoint frame")
     batch.add_argument("--step", type=int, default=1, help="scene frames per keypoint frame")
@@ -140,11 +153,14 @@ def batch(args: argparse.Namespace, progress: Callable[[str, int, int], None]) -
         rig_io.check_rig(rig, model)
     progress("read", len(loaded), len(loaded))
     scale = parse_scale(args.scale, "--scale", ("min", "constant", "smoothed"))
+    focal, principal, lens_note = _camera(args, loaded.image_size)
     settings = bake.SeriesSettings(model, loaded.frames, loaded.points, loaded.confidence, scale=scale,
                                    continuity=args.continuity, smooth=args.smooth,
                                    root_motion=not args.no_root_motion, ground=args.ground,
                                    frame_start=args.frame_start, frame_step=args.step, height_m=height,
-                                   rig_name="PhotoPoseRig", bone_map=bone_map)
+                                   rig_name="PhotoPoseRig", bone_map=bone_map, focal=focal,
+                                   principal=principal, lengths=args.lengths)
+    lengths_note = bake.lengths_model(settings)[1]
     # Everything is solved before the scene changes and files are written.
     result, baked = bake.solve_and_bake(bpy.context, settings, progress, rig=rig)
     rig, keys, frames = baked.rig, baked.keys, baked.frames
@@ -167,7 +183,56 @@ def batch(args: argparse.Namespace, progress: Callable[[str, int, int], None]) -
             "uncertain_frames": len({f.frame for f in result.flags if f.kind == "uncertain"}),
             "skipped": [str(f) for f in result.skipped],
             "warnings": list(loaded.warnings) + map_warnings + rig_warnings, "seconds": time.perf_counter() - start, "written": written,
-            "format": loaded.format, "at_rest": _at_rest(rig, model, bone_map)}
+            "format": loaded.format, "at_rest": _at_rest(rig, model, bone_map),
+            "camera": lens_note, "lengths": lengths_note}
+
+
+def _camera(args: argparse.Namespace, keypoint_size: tuple[int, int] | None
+            ) -> tuple[float | None, tuple[float, float] | None, str]:
+    """``(focal px or None, principal point or None, what to say)`` from ``--focal``, ``--lens`` and
+    ``--photo`` (its size and, without the other two, its EXIF)."""
+    from .core.camera import lens as core_lens
+
+    size = keypoint_size
+    photo_lens = core_lens.ORTHOGRAPHIC
+    if args.photo is not None:
+        size = _image_size(args.photo)
+        if args.lens is None and args.focal is None:
+            photo_lens = core_lens.read_photo_lens(args.photo, *size)
+    principal = (size[0] / 2.0, size[1] / 2.0) if size is not None else None
+    if args.focal is not None:
+        if not (np.isfinite(args.focal) and 1.0 <= args.focal <= 1e6):
+            raise InputError(f"--focal {args.focal}: must be a focal length in pixels from 1 to 1000000")
+        return float(args.focal), principal, f"camera: focal length {args.focal:g} px (--focal)"
+    chosen = core_lens.parse_lens(args.lens) if args.lens is not None else photo_lens
+    if not chosen.known:
+        where = f" ({os.path.basename(args.photo)} has no focal length in its EXIF)" if args.photo else ""
+        return None, None, (f"camera: no lens given{where}: scaled orthography; pass --lens MM (35 mm "
+                            "equivalent) or --focal PX for a phone's perspective")
+    if size is None:
+        raise InputError(f"--lens {args.lens}: the image size is needed to turn millimetres into pixels and "
+                         "the keypoint files do not give it: pass --photo IMAGE (or --focal PX)")
+    focal = chosen.focal_px(*size)
+    return focal, principal, f"camera: {chosen.describe()}: focal length {focal:.0f} px on {size[0]} x {size[1]}"
+
+
+def _image_size(path: str) -> tuple[int, int]:
+    """The size of the image at ``path``, read by Blender (the image is not kept)."""
+    import bpy
+
+    if not os.path.isfile(path):
+        raise InputError(f"--photo {path}: no such file")
+    try:
+        image = bpy.data.images.load(os.path.abspath(path), check_existing=False)
+    except RuntimeError as exc:
+        raise InputError(f"--photo {path}: Blender cannot read it as an image ({exc})") from None
+    try:
+        width, height = (int(v) for v in image.size)
+    finally:
+        bpy.data.images.remove(image)
+    if width <= 0 or height <= 0:
+        raise InputError(f"--photo {path}: Blender cannot read its pixels")
+    return width, height
 
 
 def _at_rest(rig, model, bone_map) -> str:
@@ -235,6 +300,8 @@ def main(argv: Sequence[str] | None = None, progress: Callable[[str, int, int], 
           f"{report['inferred_frames']} frames; {report['flagged_frames']} frames flagged "
           f"({report['uncertain_frames']} with near ends to check); "
           f"{len(report['skipped'])} skipped; {report['seconds']:.2f} s")
+    print(f"photo_pose: {report['camera']}")
+    print(f"photo_pose: {report['lengths']}")
     for path in report["written"]:
         print(f"photo_pose: wrote {path}")
     if report["at_rest"]:

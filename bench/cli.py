@@ -53,6 +53,10 @@ def build_parser() -> argparse.ArgumentParser:
                    help="fit the learned near-end prior to a motion-capture corpus (--corpus FILE; see --help)")
     sub.add_parser("seriesbench", add_help=False,
                    help="a BVH clip filmed by fixed cameras: near ends over a series vs frame by frame")
+    sub.add_parser("fit-presets", add_help=False,
+                   help="fit the human presets' girdles and spine to joint centres (--corpus FILE; see --help)")
+    sub.add_parser("phone", add_help=False,
+                   help="a BVH subject filmed by a phone: perspective and estimated proportions (--bvh FILE)")
     return parser
 
 
@@ -68,6 +72,12 @@ def main(argv: Sequence[str] | None = None) -> int:
         if argv[:1] == ["train-prior"]:
             from .train_prior import main as train_main
             return train_main(argv[1:])
+        if argv[:1] == ["fit-presets"]:
+            from .fit_presets import main as fit_main
+            return fit_main(argv[1:])
+        if argv[:1] == ["phone"]:
+            from .phone import main as bench_main
+            return bench_main(argv[1:])
         if argv[:1] == ["seriesbench"]:
             from .seriesbench import main as bench_main
             return bench_main(argv[1:])

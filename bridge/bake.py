@@ -16,7 +16,9 @@ from typing import Any, Callable, Iterator, Mapping
 import bpy
 import numpy as np
 
+from ..core.errors import InputError
 from ..core.model import Model
+from ..core.rigging import proportions
 from ..core.rigging import posing
 from ..core.series import sequence as core_series
 from ..core.series import smoothing
@@ -37,9 +39,11 @@ class Stage:
     """Where reconstructed joints go in the world.
 
     With a ``photo`` they sit in front of it as for a single photo (each joint on
-    the ray through its pixel, sized for the photo's current scale).  Without one
-    (the batch command), the camera looks along +Y: camera x -> world X,
-    camera y -> world Z, toward the camera -> -Y, in metres for ``height_m``.
+    the ray through its pixel, sized for the photo's current scale; through a
+    perspective photo's camera when the series has a focal length,
+    :func:`bridge.photo.perspective_local`).  Without one (the batch command), the
+    camera looks along +Y: camera x -> world X, camera y -> world Z, toward the
+    camera -> -Y, in metres for ``height_m``.
     """
 
     height_m: float
@@ -47,6 +51,8 @@ class Stage:
     depth: float = 0.0
     root_motion: bool = True
     ground: float | None = None
+    #: a perspective photo's distance from its camera, model units (:func:`bridge.single.photo_distance`)
+    photo_distance: float = 0.0
 
 
 def targets(model: Model, result: Series, stage: Stage) -> np.ndarray:
@@ -54,7 +60,14 @@ def targets(model: Model, result: Series, stage: Stage) -> np.ndarray:
     joints = result.joints
     s = result.s[:, None]
     root = model.joint_index(model.root)
-    if stage.photo is not None:
+    if result.depth is not None:            # perspective: the pinhole camera's frame
+        joints = joints.copy()
+        joints[..., 2] -= result.depth[:, None]
+    if stage.photo is not None and result.focal is not None:
+        local = photo_io.perspective_local(stage.photo, joints, result.focal, stage.photo_distance)
+        matrix = np.array(stage.photo.matrix_world)
+        world = local @ matrix[:3, :3].T + matrix[:3, 3]
+    elif stage.photo is not None:
         width, height = photo_io.image_size(stage.photo)
         longer = float(max(width, height))
         local = np.stack([(s * joints[..., 0] - width / 2) / longer,
@@ -183,6 +196,11 @@ class SeriesSettings:
     bone_map: Any = None                #: a :class:`core.rigging.bonemap.BoneMap` for any armature
     near_overrides: Mapping[int, Mapping[str, str]] = field(default_factory=dict)
     s_overrides: Mapping[int, float] = field(default_factory=dict)
+    focal: float | None = None          #: the pinhole's focal length in pixels; None: orthographic
+    principal: Any = None               #: its principal point (px); None: the keypoints' centre
+    #: the relative lengths solved with: "estimated" (the subject's, from the series; the preset
+    #: where weak) or "preset" (the model's human proportions)
+    lengths: str = "estimated"
 
     @classmethod
     def from_figure(cls, fig: Any) -> "SeriesSettings":
@@ -209,13 +227,34 @@ class SeriesSettings:
 
 
 def solve_steps(settings: SeriesSettings) -> Iterator[tuple[str, int, int]]:
-    """Generator: solve the series (yields progress) and return the core's :class:`Series`.
-    Nothing in the scene changes.  A point without a position has no confidence."""
+    """Generator: solve the series (yields progress) and return the core's :class:`Series`, its
+    model carrying the lengths in use (:func:`lengths_model`).  Nothing in the scene changes.  A
+    point without a position has no confidence."""
     confidence = np.where(np.isnan(settings.pixels[..., 0]), np.nan, settings.confidence)
-    return (yield from core_series.steps(settings.model, settings.pixels, settings.numbers,
+    model, _ = lengths_model(settings)
+    return (yield from core_series.steps(model, settings.pixels, settings.numbers,
                                          s=settings.scale, continuity=settings.continuity,
                                          near_overrides=settings.near_overrides,
-                                         s_overrides=settings.s_overrides, confidence=confidence))
+                                         s_overrides=settings.s_overrides, confidence=confidence,
+                                         focal=settings.focal, principal=settings.principal))
+
+
+def lengths_model(settings: SeriesSettings) -> tuple[Model, str]:
+    """The model the series is solved with and what to say about it: the subject's lengths
+    estimated from the series (the preset's where the estimate is weak or the series too short)
+    or the preset's."""
+    if settings.lengths == "preset":
+        return settings.model, "lengths: the preset's human proportions"
+    if settings.lengths != "estimated":
+        raise InputError(f"lengths must be 'estimated' or 'preset', got {settings.lengths!r}")
+    try:
+        found = proportions.estimate_series(settings.model, settings.pixels)
+    except InputError as exc:
+        return settings.model, f"lengths: the preset's ({exc})"
+    note = f"lengths: the subject's, estimated from {found.frames} frames"
+    if found.weak:
+        note += "; the preset's for " + "; ".join(f"{name} ({why})" for name, why in found.weak.items())
+    return found.model(settings.model), note
 
 
 @dataclass(frozen=True)

@@ -20,6 +20,7 @@ import math
 from dataclasses import dataclass
 
 from ..errors import InputError
+from . import exif
 
 #: The diagonal of a 36 x 24 mm frame, in mm.
 FULL_FRAME_DIAGONAL_MM = math.hypot(36.0, 24.0)
@@ -99,3 +100,27 @@ def blender_lens_mm(focal_px: float, width: int, height: int) -> float:
     """The Blender camera's ``lens`` (mm) for ``focal_px`` with :data:`BLENDER_SENSOR_MM` over the
     longer side (``sensor_fit = 'AUTO'``)."""
     return focal_px * BLENDER_SENSOR_MM / max(width, height)
+
+
+def from_exif(found: "exif.ExifLens | None", width: int, height: int) -> Lens:
+    """The lens a photo's EXIF gives (``width x height``: the image as stored): its 35 mm
+    equivalent, else its focal length with the sensor width from the focal-plane resolution, else
+    :data:`ORTHOGRAPHIC`.  Values outside the plausible ranges count as unknown."""
+    if found is None:
+        return ORTHOGRAPHIC
+    try:
+        if found.focal_35mm is not None:
+            return Lens(focal_35mm=float(found.focal_35mm), source="exif")
+        sensor_x = exif.sensor_width_mm(found, width)
+        if found.focal_mm is not None and sensor_x is not None and width > 0:
+            return Lens(focal_mm=float(found.focal_mm), sensor_mm=sensor_x * max(width, height) / width,
+                        source="exif")
+    except InputError:       # an implausible value: the lens is unknown, as if not written
+        pass
+    return ORTHOGRAPHIC
+
+
+def read_photo_lens(path: str, width: int, height: int) -> Lens:
+    """:func:`from_exif` of the photo at ``path`` (an :class:`core.camera.exif.ExifError` on a
+    malformed file)."""
+    return from_exif(exif.read_lens(path), width, height)
