@@ -204,7 +204,10 @@ def _camera(args: argparse.Namespace, keypoint_size: tuple[int, int] | None
         if not (np.isfinite(args.focal) and 1.0 <= args.focal <= 1e6):
             raise InputError(f"--focal {args.focal}: must be a focal length in pixels from 1 to 1000000")
         return float(args.focal), principal, f"camera: focal length {args.focal:g} px (--focal)"
-    chosen = core_lens.parse_lens(args.lens) if args.lens is not None else photo_lens
+    try:
+        chosen = core_lens.parse_lens(args.lens) if args.lens is not None else photo_lens
+    except InputError as exc:
+        raise InputError(f"--lens {args.lens}: {exc}") from None
     if not chosen.known:
         where = f" ({os.path.basename(args.photo)} has no focal length in its EXIF)" if args.photo else ""
         return None, None, (f"camera: no lens given{where}: scaled orthography; pass --lens MM (35 mm "

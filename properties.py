@@ -117,6 +117,21 @@ def _on_model(self, context):
         self.status = str(exc)
 
 
+def _on_lens(self, context):
+    single.lens_changed(self)
+
+
+_LENS_MODES = [("PHOTO", "From Photo", "The lens the photo's EXIF gives (orthographic when it gives none)"),
+               ("EQUIVALENT", "35 mm Equivalent", "A typed 35 mm-equivalent focal length (a phone's main "
+                "camera: about 26 mm)"),
+               ("SENSOR", "Focal and Sensor", "A typed focal length and the sensor's width, in mm"),
+               ("NONE", "Unknown (Orthographic)", "Scaled orthography, Taylor's camera: no perspective")]
+
+_LENGTH_SOURCES = [("ESTIMATED", "Estimated", "The subject's proportions estimated from the whole series "
+                    "(the preset's where the estimate is weak)"),
+                   ("PRESET", "Preset", "The model's human proportions, with the lengths you edited")]
+
+
 class PHOTOPOSE_PG_photo(bpy.types.PropertyGroup):
     """One photo of a photo series (shown from its scene frame on)."""
 
@@ -172,6 +187,18 @@ class PHOTOPOSE_PG_figure(bpy.types.PropertyGroup):
                           description="Real height of the figure: the generated rig is made this tall; a mapped "
                           "character's own height (Auto-Map reads it), which the photo is scaled to")
     status: StringProperty(name="Status", description="Last message of a live update")
+    lens_mode: EnumProperty(name="Lens", items=_LENS_MODES, default="PHOTO", update=_on_lens,
+                            description="The camera's lens: the camera becomes a perspective camera with it "
+                            "and the rig is posed through it")
+    lens_35mm: FloatProperty(name="Focal Length (35 mm equiv.)", default=26.0, min=0.5, max=5000.0,
+                             subtype="DISTANCE_CAMERA", update=_on_lens,
+                             description="35 mm-equivalent focal length, over the frame's diagonal")
+    lens_mm: FloatProperty(name="Focal Length", default=4.25, min=0.5, max=5000.0, subtype="DISTANCE_CAMERA",
+                           update=_on_lens, description="The lens's real focal length")
+    sensor_mm: FloatProperty(name="Sensor Width", default=5.6, min=0.5, max=500.0, subtype="DISTANCE_CAMERA",
+                             update=_on_lens, description="The sensor's width along the photo's longer side")
+    series_lengths: EnumProperty(name="Lengths", items=_LENGTH_SOURCES, default="ESTIMATED",
+                                 description="The relative lengths a series is solved with")
     constraints: CollectionProperty(type=PHOTOPOSE_PG_constraint)
     constraint_index: IntProperty(name="Constraint")
     minima: CollectionProperty(type=PHOTOPOSE_PG_minimum)

@@ -13,7 +13,8 @@ the subject's start facing), uniform noise in +-``--noise`` px.  Error: RMS over
 onto the camera-frame truth, in cm, mean over frames and cameras.
 
 1. *Single photo, true near ends, the subject's true lengths* (mean 3D length over the clip), ``s = s_min``:
-   scaled orthography vs the exact pinhole solver with the focal known.
+   scaled orthography vs the exact pinhole solver with the focal known (its near ends read from the
+   truth as it reads them, :func:`core.solve.perspective.near_of`).
 2. *Series end to end*: :func:`core.series.sequence.reconstruct_series` with everything automatic
    (near ends, ``s = s_min``) and the lengths of the preset, of the estimate from the series
    (:func:`core.rigging.proportions.estimate_series`, the batch's default) or the truth; orthographic
@@ -70,8 +71,9 @@ def run(bvh_path: str, distance: float = 3.0, noise: float = 2.0, every: int = 4
         plane = solver.image_plane(own, pixels)
         ortho = solver.solve(own, plane, solver.s_min(own, plane)[0], near)
         rows.setdefault("single photo, true near ends and lengths: orthographic", []).append(_rms(own, ortho, truth))
-        low = perspective.s_min(own, pixels, view.focal, centre, near)
-        camera, _ = perspective.solve(own, pixels, view.focal, centre, low, near, strict=False)
+        pinhole_near = perspective.near_of(own, truth)     # the same truth, as the pinhole solver reads near ends
+        low = perspective.s_min(own, pixels, view.focal, centre, pinhole_near)
+        camera, _ = perspective.solve(own, pixels, view.focal, centre, low, pinhole_near, strict=False)
         rows.setdefault("single photo, true near ends and lengths: focal known", []).append(_rms(own, camera, truth))
         started = time.perf_counter()
         estimate = proportions.estimate_series(model, pixels)

@@ -212,11 +212,13 @@ class SeriesSettings:
         valid = set(int(n) for n in numbers)
         near = {n: v for n, v in options["near_overrides"].items() if n in valid}
         s_over = {n: v for n, v in options["s_overrides"].items() if n in valid}
+        focal, principal = single.lens(fig)
         return cls(model, numbers, pixels, confidence, scale=options["s"], continuity=options["continuity"],
                    smooth=fig.smooth, root_motion=fig.root_motion, ground=fig.ground,
                    frame_start=fig.series_start, frame_step=fig.series_step, height_m=fig.height,
                    rig_name=f"{fig.name}Rig", bone_map=bonemap_io.map_of(fig, model),
-                   near_overrides=near, s_overrides=s_over)
+                   near_overrides=near, s_overrides=s_over, focal=focal, principal=principal,
+                   lengths=fig.series_lengths.lower())
 
     def scene_frames(self, numbers: np.ndarray) -> np.ndarray:
         """Scene frames of solved keypoint frame ``numbers``: the first of them at ``frame_start``.
@@ -288,7 +290,9 @@ def bake_solved(context: bpy.types.Context, settings: SeriesSettings, result: Se
         s_ref = max(fig.s, figure.s_min(fig)) or float(result.s[0])
         single.apply_scale(fig, model, s_ref)
         context.view_layer.update()
-        stage = replace(stage, photo=photo, depth=single.depth(photo, model, s_ref))
+        stage = replace(stage, photo=photo, depth=single.depth(photo, model, s_ref),
+                        photo_distance=(single.photo_distance(model, s_ref, result.focal)
+                                        if result.focal is not None else 0.0))
     world = targets(model, result, stage)
     frames = settings.scene_frames(result.frames)
     keys = bake(rig, model, frames, world, settings.smooth, settings.bone_map, stage.ground)

@@ -16,6 +16,8 @@ key                    what it holds
 ``rig_size``           the driven character's height the photo is scaled to ("'Knight' is 1.8 m …")
 ``rig_warnings``       the last warnings about the driven rig (scale, constraints)
 ``estimated_lengths``  the subject's proportions estimated from the series
+``photo_lens``         the lens the photo's EXIF gives (``{"focal_35mm": …}`` or ``{"focal_mm": …,
+                       "sensor_mm": …}``; empty: none), and ``photo_lens_note`` what reading it said
 ``series_frames``      the keypoint series' frame numbers ``(F,)``
 ``series_pixels``      its pixels, ``(F, n_observed, 2)`` flattened, NaN for missing
 ``series_confidence``  its confidences ``(F, n_observed)`` flattened
@@ -48,6 +50,8 @@ RANK = "rank"
 RIG_SIZE = "rig_size"
 RIG_WARNINGS = "rig_warnings"
 ESTIMATED_LENGTHS = "estimated_lengths"
+PHOTO_LENS = "photo_lens"
+PHOTO_LENS_NOTE = "photo_lens_note"
 SERIES_FRAMES = "series_frames"
 SERIES_PIXELS = "series_pixels"
 SERIES_CONFIDENCE = "series_confidence"
@@ -111,6 +115,21 @@ def estimated_lengths(fig: Any) -> dict[str, float]:
 
 def set_estimated_lengths(fig: Any, lengths: dict[str, float]) -> None:
     fig[ESTIMATED_LENGTHS] = dict(lengths)
+
+
+def photo_lens(fig: Any) -> dict[str, float]:
+    """The lens read from the photo's EXIF (see the table above), or {}."""
+    found = fig.get(PHOTO_LENS)
+    return {str(k): float(v) for k, v in found.items()} if found else {}
+
+
+def set_photo_lens(fig: Any, lens: dict[str, float], note: str) -> None:
+    fig[PHOTO_LENS] = dict(lens)
+    fig[PHOTO_LENS_NOTE] = note
+
+
+def photo_lens_note(fig: Any) -> str:
+    return str(fig.get(PHOTO_LENS_NOTE, ""))
 
 
 def near_confidence(fig: Any) -> dict[str, float]:

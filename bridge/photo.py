@@ -1,5 +1,6 @@
 # SPDX-License-Identifier: GPL-3.0-or-later
-"""The reference photo as an image empty, its matching orthographic camera, and markers.
+"""The reference photo as an image empty, its matching camera (orthographic, or perspective with
+the photo's lens), and markers.
 
 Photo-local coordinates: the empty has ``empty_display_size = 1`` and the default
 offset (-0.5, -0.5), so the image's longer side spans one local unit, centred on
@@ -16,7 +17,10 @@ from __future__ import annotations
 import math
 
 import bpy
+import numpy as np
 from mathutils import Matrix, Vector
+
+from ..core.camera import lens
 
 MARKER_KEY = "photo_pose_joint"
 PHOTO_KEY = "photo_pose_photo"
@@ -65,18 +69,48 @@ def create_camera(context: bpy.types.Context, photo: bpy.types.Object) -> bpy.ty
     return camera
 
 
-def fit_camera(scene: bpy.types.Scene, photo: bpy.types.Object, camera: bpy.types.Object) -> None:
-    """Look straight at the photo so that it fills the frame: render size = photo pixels."""
+def fit_camera(scene: bpy.types.Scene, photo: bpy.types.Object, camera: bpy.types.Object,
+               focal: float | None = None) -> None:
+    """Look straight at the photo so that it fills the frame: render size = photo pixels.
+
+    Orthographic without ``focal``; with it (pixels) a perspective camera with that lens
+    (:func:`core.camera.lens.blender_lens_mm`, the sensor over the longer side), ``focal / M``
+    photo sizes in front of the photo (``M`` its longer side in pixels), where the photo fills
+    the frame exactly, principal point at its centre."""
     width, height = image_size(photo)
     size = photo.scale[0]
-    camera.data.ortho_scale = size
-    camera.data.clip_end = max(100.0, 4 * CAMERA_DISTANCE * size)
+    data = camera.data
+    if focal is None:
+        data.type = "ORTHO"
+        data.ortho_scale = size
+        distance = CAMERA_DISTANCE * size
+    else:
+        data.type = "PERSP"
+        data.sensor_fit = "AUTO"
+        data.sensor_width = lens.BLENDER_SENSOR_MM
+        data.lens = lens.blender_lens_mm(focal, width, height)
+        data.shift_x = data.shift_y = 0.0
+        distance = focal / max(width, height) * size
+    data.clip_end = max(100.0, 4 * distance)
+    data.clip_start = min(0.1, 0.01 * distance)
     rotation = photo.matrix_basis.to_quaternion().to_matrix().to_4x4()
-    offset = rotation @ Vector((0.0, 0.0, CAMERA_DISTANCE * size))
+    offset = rotation @ Vector((0.0, 0.0, distance))
     camera.matrix_world = Matrix.Translation(photo.matrix_basis.translation + offset) @ rotation
     scene.render.resolution_x, scene.render.resolution_y = width, height
     scene.render.resolution_percentage = 100
     scene.render.pixel_aspect_x = scene.render.pixel_aspect_y = 1.0
+
+
+def perspective_local(photo: bpy.types.Object, camera: np.ndarray, focal: float, distance: float) -> np.ndarray:
+    """Photo-local positions ``(..., 3)`` of pinhole camera-frame points ``(..., 3)`` (model
+    units, principal point at the photo's centre) for a photo ``distance`` model units from its
+    camera: the camera sits at local ``(0, 0, focal / M)`` and one local unit is ``M distance /
+    focal`` model units there, so every point lies on the ray through its pixel."""
+    width, height = image_size(photo)
+    longer = float(max(width, height))
+    out = np.asarray(camera, dtype=float) * (focal / (longer * distance))
+    out[..., 2] += focal / longer
+    return out
 
 
 def markers(photo: bpy.types.Object) -> dict[str, bpy.types.Object]:

@@ -8,6 +8,7 @@ from typing import Any
 
 import bpy
 import numpy as np
+from mathutils import Vector
 
 from ..core.errors import InputError, PhotoPoseError
 from ..core.model import Model
@@ -17,6 +18,7 @@ from ..core.solve import occlusion, solver
 from ..core.solve.reconstruct import Reconstruction, reconstruct
 from ..core.solve.reconstruct import scale_from_height as from_height
 from . import bonemap as bonemap_io
+from . import camera as camera_io
 from . import figure
 from . import photo as photo_io
 from . import rig as rig_io
@@ -45,22 +47,37 @@ def check_on_photo(photo: bpy.types.Object, model: Model, pixels: np.ndarray, wh
                              f"the photo is {width} x {height} px")
 
 
+def lens(fig: Any) -> tuple[float | None, tuple[float, float] | None]:
+    """``(focal px, principal point)`` of the figure's photo, ``(None, None)`` for orthographic."""
+    focal = camera_io.focal_px(fig)
+    if focal is None:
+        return None, None
+    width, height = photo_io.image_size(photo_of(fig))
+    return focal, (width / 2.0, height / 2.0)
+
+
 def scale_bounds(fig: Any) -> tuple[Model, np.ndarray, float, str]:
-    """Model, marker pixels, ``s_min`` and the segment setting it."""
+    """Model, marker pixels, ``s_min`` and the segment setting it.  With a lens, ``s_min`` is the
+    perspective one for the figure's near ends (the anchor joint's farthest feasible depth)."""
     model = model_of(fig)
     pixels = read_pixels(photo_of(fig), model)
     plane = solver.image_plane(model, solver.as_points(model, pixels)[:1])
     low, limiting = solver.s_min(model, plane)
-    from ..core.solve import occlusion
-
     low = max(float(low[0]), float(occlusion.reach_s_min(model, plane)[0]))
+    focal, principal = lens(fig)
+    if focal is not None:
+        found = reconstruct(model, pixels, s="min", near=near_flags(fig, model), focal=focal,
+                            principal=principal, with_confidence=False)
+        low = float(found.s_min[0])
     return model, pixels, low, model.tree[int(limiting[0])].name
 
 
 def _solve(fig: Any, with_confidence: bool = False) -> tuple[Reconstruction, float, str]:
     model, pixels, low, limiting = scale_bounds(fig)
     s = max(fig.s, low)
-    result = reconstruct(model, pixels, s=s, near=near_flags(fig, model), with_confidence=with_confidence)
+    focal, principal = lens(fig)
+    result = reconstruct(model, pixels, s=s, near=near_flags(fig, model), with_confidence=with_confidence,
+                         focal=focal, principal=principal)
     return result, low, limiting
 
 
@@ -75,11 +92,32 @@ def depth(photo: bpy.types.Object, model: Model, s: float) -> float:
     return DEPTH_IN_HEIGHTS * s * model.figure_height / max(width, height)
 
 
+def photo_distance(model: Model, s: float, focal: float) -> float:
+    """A perspective photo's distance from its camera, model units: :data:`DEPTH_IN_HEIGHTS`
+    figure heights behind the anchor joint's depth ``focal / s``."""
+    return focal / s + DEPTH_IN_HEIGHTS * model.figure_height
+
+
+def targets(photo: bpy.types.Object, model: Model, result: Reconstruction, f: int = 0) -> dict[str, Any]:
+    """World positions of frame ``f``'s reconstructed joints, each on the ray through its pixel
+    (orthographic, or through the perspective camera when the reconstruction has a focal)."""
+    s = float(result.s[f])
+    if result.focal is None:
+        return rig_io.targets_from_reconstruction(photo, model, result.joints[f], s, depth(photo, model, s))
+    camera = result.joints[f].copy()
+    camera[:, 2] -= result.depth[f]
+    local = photo_io.perspective_local(photo, camera, result.focal, photo_distance(model, s, result.focal))
+    matrix = photo.matrix_basis
+    return {name: matrix @ Vector(local[j]) for j, name in enumerate(model.joints)}
+
+
 def auto_near(fig: Any) -> tuple[np.ndarray, float]:
     """The most plausible near ends at the current ``s`` (the full ranking's top)."""
     model, pixels, low, _ = scale_bounds(fig)
     s = max(fig.s, low)
-    result = reconstruct(model, pixels, s=s, near="auto", with_confidence=False)   # repose shows it
+    focal, principal = lens(fig)
+    result = reconstruct(model, pixels, s=s, near="auto", with_confidence=False,   # repose shows it
+                         focal=focal, principal=principal)
     return result.near[0], float(result.scores[0]) if result.scores is not None else 0.0
 
 
@@ -137,13 +175,19 @@ def scale_from_constraints(fig: Any) -> list:
 
 
 def apply_scale(fig: Any, model: Model, s: float) -> None:
-    """Size the photo so that the figure is ``height`` tall at image scale ``s``; refit the camera."""
+    """Size the photo so that the figure is ``height`` tall at image scale ``s``; refit the camera
+    (perspective with the figure's lens: the photo :func:`photo_distance` from it)."""
     photo = photo_of(fig)
     width, height = photo_io.image_size(photo)
-    size = fig.height * max(width, height) / (s * model.figure_height)
+    focal, _ = lens(fig)
+    metres = fig.height / model.figure_height                # per model unit
+    if focal is None:
+        size = metres * max(width, height) / s
+    else:
+        size = metres * max(width, height) * photo_distance(model, s, focal) / focal
     photo.scale = (size, size, size)
     if fig.camera is not None:
-        photo_io.fit_camera(fig.id_data, photo, fig.camera)
+        photo_io.fit_camera(fig.id_data, photo, fig.camera, focal)
 
 
 def repose(fig: Any) -> Reconstruction:
@@ -157,24 +201,20 @@ def repose(fig: Any) -> Reconstruction:
     apply_scale(fig, model, s)
     rig = fig.rig
     if rig is not None and rig.name in fig.id_data.objects:
-        photo = photo_of(fig)
-        targets = rig_io.targets_from_reconstruction(photo, model, result.joints[0], s, depth(photo, model, s))
+        world = targets(photo_of(fig), model, result)
         bone_map = bonemap_io.driving_map(fig, rig, model)
         if bone_map is None:
             rig_io.check_rig(rig, model)
-            rig_io.pose_rig(rig, model, targets)
+            rig_io.pose_rig(rig, model, world)
         else:
-            bonemap_io.pose(rig, model, bone_map, targets)
+            bonemap_io.pose(rig, model, bone_map, world)
     return result
 
 
 def world_targets(fig: Any) -> tuple[Model, dict[str, Any]]:
     """The model and the world joint targets the rig is posed onto (as :func:`repose` computes them)."""
     result, _, _ = _solve(fig)
-    photo = photo_of(fig)
-    s = float(result.s[0])
-    return result.model, rig_io.targets_from_reconstruction(photo, result.model, result.joints[0], s,
-                                                            depth(photo, result.model, s))
+    return result.model, targets(photo_of(fig), result.model, result)
 
 
 def fit_rig(fig: Any, bone_map: Any = None) -> str:
@@ -216,12 +256,12 @@ def ghost_lines(fig: Any) -> list[tuple[Any, Any]]:
     near = near_flags(fig, model)
     flipped = near.copy()
     flipped[fig.segment_index] = ~flipped[fig.segment_index]
-    photo = photo_of(fig)
-    root_depth = depth(photo, model, s)
-    now = reconstruct(model, pixels, s=s, near=near, with_confidence=False).joints[0]
-    alt = reconstruct(model, pixels, s=s, near=flipped, with_confidence=False).joints[0]
-    moved = np.linalg.norm(alt - now, axis=-1) > 1e-9 * model.figure_height
-    world = rig_io.targets_from_reconstruction(photo, model, alt, s, root_depth)
+    focal, principal = lens(fig)
+    now = reconstruct(model, pixels, s=s, near=near, with_confidence=False, focal=focal, principal=principal)
+    alt = reconstruct(model, pixels, s=s, near=flipped, with_confidence=False, focal=focal, principal=principal,
+                      clamp=True)
+    moved = np.linalg.norm(alt.joints[0] - now.joints[0], axis=-1) > 1e-9 * model.figure_height
+    world = targets(photo_of(fig), model, alt)
     return [(world[seg.a], world[seg.b]) for seg in model.segments
             if moved[model.joint_index(seg.a)] or moved[model.joint_index(seg.b)]]
 
@@ -233,3 +273,19 @@ def safe_repose(fig: Any) -> str:
     except PhotoPoseError as exc:
         return str(exc)
     return ""
+
+
+def lens_changed(fig: Any) -> None:
+    """After the lens setting changes: the camera takes the lens and the rig is posed through it
+    (with no markers yet, only the camera changes).  Never raises: a failure goes to ``fig.status``."""
+    photo, camera = fig.photo, fig.camera
+    if photo is None or camera is None or photo.data is None:
+        return
+    try:
+        if photo_io.markers(photo):
+            fig.status = safe_repose(fig)
+            if not fig.status:
+                return
+        photo_io.fit_camera(fig.id_data, photo, camera, lens(fig)[0])
+    except PhotoPoseError as exc:
+        fig.status = str(exc)

@@ -149,8 +149,8 @@ class PHOTOPOSE_OT_clear_map(bpy.types.Operator):
 
 
 class PHOTOPOSE_OT_estimate_proportions(bpy.types.Operator):
-    """Estimate the subject's relative lengths from every frame of the series together (one person,
-    camera at a steady distance) and show them beside the lengths in use"""
+    """Estimate the subject's relative lengths from every frame of the series together (one person;
+    what a bake with Lengths: Estimated solves with) and show them beside the preset's"""
 
     bl_idname = "photo_pose.estimate_proportions"
     bl_label = "Estimate Subject's Proportions"
@@ -167,9 +167,11 @@ class PHOTOPOSE_OT_estimate_proportions(bpy.types.Operator):
         fig = figure.active(context.scene)
         model = figure.base_model(fig)
         _, pixels, _ = series.stored(fig, model)
-        found = proportions.estimate(model, pixels)
-        figure.set_estimated_lengths(fig, found)
-        self.report({"INFO"}, "subject's proportions: " + ", ".join(f"{k} {v:.3g}" for k, v in found.items()))
+        found = proportions.estimate_series(model, pixels)
+        figure.set_estimated_lengths(fig, found.lengths)
+        weak = f"; the preset's for {', '.join(found.weak)}" if found.weak else ""
+        self.report({"INFO"}, f"subject's proportions from {found.frames} frames: "
+                    + ", ".join(f"{k} {v:.3g}" for k, v in found.lengths.items()) + weak)
         return {"FINISHED"}
 
 

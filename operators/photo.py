@@ -9,6 +9,7 @@ import bpy
 from bpy.props import CollectionProperty, EnumProperty, FloatProperty, IntProperty, StringProperty
 from bpy_extras.io_utils import ImportHelper
 
+from ..bridge import camera as camera_io
 from ..bridge import figure, series, single
 from ..bridge import photo as photo_io
 from ..core import jsonio
@@ -24,8 +25,9 @@ INITIAL_SIZE_M = 2.0
 
 
 class PHOTOPOSE_OT_add_photo(bpy.types.Operator, ImportHelper):
-    """Show a reference photo in the viewport with an orthographic camera that it fills; several
-    images (one size) or a movie make a photo series that follows the timeline"""
+    """Show a reference photo in the viewport with a camera that it fills (perspective with the
+    lens in the photo's EXIF, else orthographic); several images (one size) or a movie make a
+    photo series that follows the timeline"""
 
     bl_idname = "photo_pose.add_photo"
     bl_label = "Add Photo"
@@ -85,9 +87,12 @@ class PHOTOPOSE_OT_add_photo(bpy.types.Operator, ImportHelper):
             user.use_auto_refresh = True
         context.scene.camera = camera
         figure.sync_segments(fig)
+        camera_io.read_photo(fig, image)
+        single.lens_changed(fig)
         what = (f", the first of {len(images)} photos" if len(images) > 1 else
                 f", a movie of {image.frame_duration} frames" if image.source == "MOVIE" else "")
-        self.report({"INFO"}, f"added photo {image.name} ({image.size[0]} x {image.size[1]} px{what})")
+        self.report({"INFO"}, f"added photo {image.name} ({image.size[0]} x {image.size[1]} px{what}); "
+                              f"lens: {camera_io.describe(fig)}")
         return {"FINISHED"}
 
 

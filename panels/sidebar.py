@@ -7,6 +7,7 @@ from __future__ import annotations
 import bpy
 
 from ..bridge import bonemap as bonemap_io
+from ..bridge import camera as camera_io
 from ..bridge import figure, single
 
 
@@ -90,6 +91,14 @@ class PHOTOPOSE_PT_main(_Sidebar, bpy.types.Panel):
         if fig is None:
             return
         box.prop(fig, "photo", text="")
+        box.prop(fig, "lens_mode")
+        if fig.lens_mode == "EQUIVALENT":
+            box.prop(fig, "lens_35mm")
+        elif fig.lens_mode == "SENSOR":
+            row = box.row(align=True)
+            row.prop(fig, "lens_mm")
+            row.prop(fig, "sensor_mm")
+        box.label(text=camera_io.describe(fig), icon="VIEW_CAMERA")
         if fig.status:
             layout.label(text=fig.status, icon="ERROR")
 
@@ -228,7 +237,7 @@ class PHOTOPOSE_PT_rig(_Step, bpy.types.Panel):
         estimate = figure.estimated_lengths(fig)
         if estimate:
             row = layout.row(align=True)
-            for text in ("Segment", "In use", "Subject"):
+            for text in ("Segment", "Preset", "Subject"):
                 row.label(text=text)
             for item in fig.segments:
                 row = layout.row(align=True)
@@ -252,6 +261,7 @@ class PHOTOPOSE_PT_series(_Step, bpy.types.Panel):
         row = layout.row(align=True)
         row.prop(fig, "series_start")
         row.prop(fig, "series_step")
+        layout.prop(fig, "series_lengths")
         layout.prop(fig, "scale_policy")
         if fig.scale_policy == "height":
             layout.prop(fig, "height_px")

@@ -281,3 +281,42 @@ def check_bone_maps(r: dict) -> None:
     assert series["headless"]["code"] == 0 and "no bone found for head; those bones stay at rest" in series["headless"]["stderr"]
     assert series["armless"]["code"] == 2 and "no bone found for right_forearm" in series["armless"]["stderr"]
     assert "the limbs must map" in series["armless"]["stderr"]
+
+
+def check_camera(r: dict) -> None:
+    """tests/blender/e2e_camera.py: the photo's EXIF lens, the perspective camera, the rig through it."""
+    assert r["install"] == ["FINISHED"]
+    assert r["add_photo"] == [["FINISHED"], ""]
+    assert r["lens_read"].startswith("26 mm (35 mm equiv.), from the photo's EXIF")
+    assert r["camera_type"] == "PERSP"
+    assert r["camera_lens_mm"] == pytest.approx(r["expected_lens_mm"], rel=1e-6)
+    for key in ("import", "auto_near", "create_rig", "flip", "hidden_hand", "broken_photo", "plain_photo"):
+        assert r[key] == [["FINISHED"], ""], key
+    assert r["reconstruction_focal"] == pytest.approx(26 / np.hypot(36, 24) * np.hypot(720, 1280), rel=1e-9)
+    # the rig meets every marker through Blender's own perspective camera (the issue asks <= 0.5 px)
+    for key in ("perspective_px", "after_flip_px", "slider_px", "typed_px", "hidden_px"):
+        assert r[key] < 0.05, (key, r[key])
+    assert r["ortho_camera"] == "ORTHO" and r["ortho_px"] < 0.05
+    assert r["ortho_describe"].startswith("unknown: orthographic")
+    assert r["typed_lens_mm"] == pytest.approx(50 / np.hypot(36, 24) * np.hypot(720, 1280) * 36 / 1280, rel=1e-6)
+    assert r["back_to_photo_lens_mm"] == pytest.approx(r["expected_lens_mm"], rel=1e-6)
+    # a damaged EXIF: the photo is added (image empty and camera), said, orthographic
+    assert r["broken_objects_added"] == 2 and r["broken_camera"] == "ORTHO"
+    assert "EXIF not read" in r["broken_describe"] and "CRC" in r["broken_describe"]
+    assert "gives no focal length in its EXIF" in r["plain_describe"]
+    # the batch: the lens from --photo's EXIF, perspective, root motion in depth (4.5 m -> 2.5 m)
+    code, text = r["batch_photo"]
+    assert code == 0, text
+    assert "camera: 26 mm (35 mm equiv.), from the photo's EXIF: focal length 883 px on 720 x 1280" in text
+    assert "lengths: the subject's, estimated from 30 frames" in text
+    first, last = np.array(r["batch_root_first_last"])
+    assert last[1] - first[1] == pytest.approx(-2.0, abs=0.05)        # toward the camera: -Y
+    assert abs(last[0] - first[0]) < 0.05
+    code, text = r["batch_ortho"]
+    assert code == 0 and "camera: no lens given: scaled orthography" in text
+    for key, words in (("batch_lens_no_size", "--lens 26: the image size is needed"),
+                       ("batch_bad_lens", "--lens 26:abc: lens must be MM"),
+                       ("batch_bad_focal", "--focal -5.0: must be a focal length in pixels"),
+                       ("batch_both", "argument --lens: not allowed with argument --focal")):
+        code, text = r[key]
+        assert code == 2 and words in text and "Traceback" not in text, (key, text)

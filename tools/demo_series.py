@@ -63,8 +63,9 @@ per_frame = {int(entry["frame"]): entry for entry in truth["per_frame"]}
 scene = bpy.context.scene
 rig = bpy.data.objects["PhotoPoseRig"]
 loaded = keypoints.load(args.sample, model=model, min_confidence=0.1)
-result = core_series.reconstruct_series(model, loaded.points, loaded.frames)
-alone = core_series.reconstruct_series(model, loaded.points, loaded.frames, continuity=0)
+settings = bake.SeriesSettings(model, loaded.frames, loaded.points, loaded.confidence)   # as the batch solves
+result = submodule("core.series.progress").run(bake.solve_steps(settings))
+alone = core_series.reconstruct_series(bake.lengths_model(settings)[0], loaded.points, loaded.frames, continuity=0)
 frames = scene.frame_start + (result.frames - result.frames[0])
 
 

@@ -366,9 +366,11 @@ def steps(model: Model, pixels: np.ndarray, frames: np.ndarray | None = None, s:
                 confidence = np.take_along_axis(np.asarray(confidence, float), order, 1)
     options = dict(s=s, aspect=aspect, continuity=continuity, window=window, near_overrides=near_overrides,
                    s_overrides=s_overrides, confidence=confidence, confidence_drop=confidence_drop)
-    result = yield from _solve(model, pixels, frames, swap_flags, **options)
     if focal is None:
-        return result
+        return (yield from _solve(model, pixels, frames, swap_flags, **options))
+    # the orthographic approximation picks near ends and hidden joints at its own s_min; the scale
+    # policy and the user's s apply to the pinhole's s_min (:func:`_perspective`)
+    result = yield from _solve(model, pixels, frames, swap_flags, **dict(options, s="min", s_overrides=None))
     return (yield from _perspective(model, pixels[np.searchsorted(frames, result.frames)], result, s, window,
                                     s_overrides, focal, centre, aspect))
 
@@ -382,15 +384,16 @@ def _perspective(model: Model, observed: np.ndarray, ortho: Series, policy: Any,
     near ends keeps its orthographic pose and is flagged."""
     yield "perspective", 0, 2
     count = len(ortho.frames)
-    pixels = observed.copy()
-    hidden = np.isnan(pixels[..., 0])
-    if hidden.any():  # the inferred joints' pixels: the orthographic pose seen through the pinhole
-        at_depth = perspective.camera_frame(ortho.joints, ortho.s, focal, centre, aspect)
-        seen = perspective.project(at_depth[:, :len(model.observed)], focal, centre, aspect)
-        pixels[hidden] = seen[hidden]
-    low = perspective.s_min(model, pixels, focal, centre, ortho.near, aspect)
+    # the inferred joints' pixels: the orthographic pose seen through the pinhole
+    pixels = perspective.complete(model, observed, ortho.joints, ortho.s, focal, centre, aspect)
+    soft = perspective.soft_segments(model, ortho.inferred)
+    try:
+        low = perspective.s_min(model, pixels, focal, centre, ortho.near, aspect, soft=soft)
+    except ScaleError:        # some frame has no feasible depth: those frames stay orthographic
+        low = np.array([_frame_s_min(model, pixels[f:f + 1], focal, centre, ortho.near[f:f + 1], aspect,
+                                     soft[f:f + 1], ortho.s[f]) for f in range(count)])
     scale = _policy(model, low, np.zeros(count, np.intp), ortho.frames, policy, window, s_overrides)
-    camera, ok = perspective.solve(model, pixels, focal, centre, scale, ortho.near, aspect, strict=False)
+    camera, ok = perspective.solve(model, pixels, focal, centre, scale, ortho.near, aspect, strict=False, soft=soft)
     yield "perspective", 1, 2
     fallback = perspective.camera_frame(ortho.joints, ortho.s, focal, centre, aspect)
     camera = np.where(ok[:, None, None], camera, fallback)
@@ -406,6 +409,16 @@ def _perspective(model: Model, observed: np.ndarray, ortho: Series, policy: Any,
     return replace(ortho, joints=joints, s=scale, s_min=np.where(ok, low, ortho.s_min),
                    flags=tuple(sorted(flags, key=lambda x: (x.frame, x.kind))), focal=focal,
                    principal=(float(centre[0]), float(centre[1])), depth=depth)
+
+
+def _frame_s_min(model: Model, pixels: np.ndarray, focal: float, centre: np.ndarray, near: np.ndarray,
+                 aspect: float, soft: np.ndarray, fallback: float) -> float:
+    """One frame's perspective ``s_min``, or ``fallback`` when no depth is feasible (the frame
+    then stays orthographic)."""
+    try:
+        return float(perspective.s_min(model, pixels, focal, centre, near, aspect, soft=soft)[0])
+    except ScaleError:
+        return float(fallback)
 
 
 def _solve(model: Model, pixels: np.ndarray, frames: np.ndarray, swap_flags: list[Flag], s: Any,

@@ -96,12 +96,15 @@ def _check(focal: float, principal) -> tuple[float, np.ndarray]:
 
 
 def solve(model: Model, pixels: np.ndarray, focal: float, principal, s: np.ndarray, near: np.ndarray,
-          aspect: float = 1.0, strict: bool = True) -> tuple[np.ndarray, np.ndarray]:
+          aspect: float = 1.0, strict: bool = True, soft: np.ndarray | None = None
+          ) -> tuple[np.ndarray, np.ndarray]:
     """Perspective reconstruction of fully observed frames.
 
     Returns ``(joints (F, J, 3) in the camera frame, feasible (F,))``.  With
     ``strict`` an infeasible frame (a segment too short to reach its ray at
-    this depth) raises :class:`ScaleError` naming the segment.
+    this depth) raises :class:`ScaleError` naming the segment.  ``soft`` ``(F, S)``: segments
+    that need not reach (an inferred joint's pixel is a guess): too short, they take the ray's
+    closest point, as segments that do not set the scale always do.
     """
     focal, centre = _check(focal, principal)
     s = solver.as_scale(s, len(pixels))
@@ -128,6 +131,8 @@ def solve(model: Model, pixels: np.ndarray, focal: float, principal, s: np.ndarr
             t, reachable = _ray_point_at(ray, base, lengths[k], want_nearer)
             if not model.scale_mask[k]:     # too short to reach: the ray's closest point (Segment.scale)
                 reachable = np.ones_like(reachable)
+            elif soft is not None:
+                reachable = reachable | soft[:, k]
             placed = reachable & (t > 0)
             failed = np.where(ok & ~placed, k, failed)
             ok &= placed
@@ -246,7 +251,7 @@ def _midchild(model, pixels, out, r, s, near, aspect, anchor, t0, k, have, p, q,
 
 
 def s_min(model: Model, pixels: np.ndarray, focal: float, principal, near: np.ndarray,
-          aspect: float = 1.0, iterations: int = 60) -> np.ndarray:
+          aspect: float = 1.0, iterations: int = 60, soft: np.ndarray | None = None) -> np.ndarray:
     """Smallest feasible ``s`` per frame (the largest anchor depth where every segment
     reaches its ray), by a geometric scan around the orthographic ``s_min`` and bisection.
 
@@ -260,8 +265,9 @@ def s_min(model: Model, pixels: np.ndarray, focal: float, principal, near: np.nd
     grid = ortho[:, None] * factors[None, :]                       # (F, G)
     flat_pixels = np.repeat(pixels, len(factors), axis=0)
     flat_near = np.repeat(near, len(factors), axis=0)
+    flat_soft = None if soft is None else np.repeat(soft, len(factors), axis=0)
     ok = solve(model, flat_pixels, focal, principal, grid.ravel(), flat_near, aspect,
-               strict=False)[1].reshape(frames, len(factors))
+               strict=False, soft=flat_soft)[1].reshape(frames, len(factors))
     if not ok.any(axis=1).all():
         f = int(np.flatnonzero(~ok.any(axis=1))[0])
         raise ScaleError(f"frame {f}: no depth found where every segment reaches its joint's viewing "
@@ -272,7 +278,7 @@ def s_min(model: Model, pixels: np.ndarray, focal: float, principal, near: np.nd
     lo = np.where(first > 0, grid[np.arange(frames), np.maximum(first - 1, 0)], hi)
     for _ in range(iterations):
         mid = 0.5 * (lo + hi)
-        good = solve(model, pixels, focal, principal, mid, near, aspect, strict=False)[1]
+        good = solve(model, pixels, focal, principal, mid, near, aspect, strict=False, soft=soft)[1]
         hi, lo = np.where(good, mid, hi), np.where(good, lo, mid)
     return hi
 
@@ -291,6 +297,21 @@ def project(camera: np.ndarray, focal: float, principal: np.ndarray, aspect: flo
     depth = -camera[..., 2]
     return np.stack([principal[0] + focal * camera[..., 0] / depth / aspect,
                      principal[1] - focal * camera[..., 1] / depth], -1)
+
+
+def soft_segments(model: Model, inferred: np.ndarray) -> np.ndarray:
+    """``(F, S)``: the segments touching an inferred joint (``inferred`` ``(F, J)``), for ``soft``."""
+    return inferred[:, model.seg_a] | inferred[:, model.seg_b]
+
+
+def complete(model: Model, pixels: np.ndarray, ortho_joints: np.ndarray, ortho_s: np.ndarray, focal: float,
+             principal: np.ndarray, aspect: float = 1.0) -> np.ndarray:
+    """``pixels`` ``(F, n, 2)`` with every missing (NaN) joint filled in: the orthographic pose
+    ``ortho_joints`` (its hidden joints inferred) placed at depth ``focal / s`` and seen through the
+    pinhole.  The located joints keep their pixels."""
+    camera = camera_frame(ortho_joints, ortho_s, focal, principal, aspect)
+    seen = project(camera[:, :len(model.observed)], focal, principal, aspect)
+    return np.where(np.isnan(pixels), seen, pixels)
 
 
 def default_principal(pixels: np.ndarray, image_size: tuple[int, int] | None = None) -> np.ndarray:
@@ -320,3 +341,29 @@ def camera_frame(joints: np.ndarray, s: np.ndarray, focal: float, principal: np.
     out[..., 1] += principal[1] / s[:, None]
     out[..., 2] -= (focal / s)[:, None]
     return out
+
+
+def near_of(model: Model, camera: np.ndarray) -> np.ndarray:
+    """The near flags ``(F, S)`` with which :func:`solve` rebuilds the camera-frame poses ``camera``
+    ``(F, J, 3)`` (camera at the origin looking down ``-z``): for each segment the solver places
+    from one end, whether the other end is the *nearer* of the two points of its viewing ray at the
+    segment's length (the continuous extension of the orthographic "``b`` has the larger ``z``",
+    which the two differ from when both points lie on one side of the placed end); a spine ending
+    at a girdle midpoint keeps the sign of its ``z`` step, as :func:`solve` reads it."""
+    plan = _plan(model)
+    camera = np.asarray(camera, dtype=float)
+    near = camera[:, model.seg_b, 2] > camera[:, model.seg_a, 2]
+    for step in plan.steps:
+        if step[0] == "quad":
+            _, k, have, want, sign = step
+            ray = camera[:, want] / -camera[:, want, 2:3]
+            foot = (ray * camera[:, have]).sum(-1) / (ray * ray).sum(-1)
+            nearer = -camera[:, want, 2] < foot
+            near[:, k] = nearer if sign > 0 else ~nearer
+        elif step[0] == "midchild":
+            _, k, have, want, sign, p, q, g = step
+            ray = camera[:, q] / -camera[:, q, 2:3]
+            foot = (ray * camera[:, p]).sum(-1) / (ray * ray).sum(-1)
+            q_nearer = -camera[:, q, 2] < foot
+            near[:, g] = q_nearer if model.joint_index(model.tree[g].b) == q else ~q_nearer
+    return near

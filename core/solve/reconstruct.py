@@ -29,6 +29,10 @@ class Reconstruction:
     focal: float | None = None
     #: (F, S) probability that each chosen near end is the right one (:func:`core.rank.ranking.confidence`)
     confidence: np.ndarray | None = None
+    #: with a focal length: (F,) the root's distance from the camera, model units (``joints`` minus
+    #: ``(0, 0, depth)`` is the camera frame), and the principal point used
+    depth: np.ndarray | None = None
+    principal: tuple[float, float] | None = None
 
     def uncertain(self, f: int = 0, below: float = 0.0) -> list[str]:
         """Frame ``f``'s segments to check first: chosen with confidence under ``below`` (default
@@ -190,24 +194,32 @@ def _perspective(model: Model, pixels: np.ndarray, plane: np.ndarray, s: Any, sc
     """The perspective branch of :func:`reconstruct`: ``s`` is ``focal / anchor depth`` and
     is checked against the perspective ``s_min``, not the orthographic one."""
     frames = len(pixels)
+    centre = (np.asarray(principal, dtype=float) if principal is not None
+              else perspective.default_principal(pixels))
+    focal, centre = perspective.check_camera(focal, centre)
+    inferred = np.zeros((frames, len(model.joints)), bool)
     if np.isnan(pixels).any():
-        raise InputError("missing joints are inferred by the orthographic solver only; "
-                         "give every joint when using a focal length")
-    centre = (principal if principal is not None
-              else 0.5 * (pixels.min(axis=(0, 1)) + pixels.max(axis=(0, 1))))
+        # hidden joints: inferred in the orthographic approximation, then seen through the pinhole
+        ortho = reconstruct(model, pixels, s="min", near="auto" if auto else near_b, aspect=aspect,
+                            with_confidence=False)
+        pixels = perspective.complete(model, pixels, ortho.joints, ortho.s, focal, centre, aspect)
+        plane = solver.image_plane(model, pixels, aspect)
+        inferred, near_b = ortho.inferred, ortho.near.copy()
+        auto = False
+    soft = perspective.soft_segments(model, inferred) if inferred.any() else None
     ortho_low, limiting = solver.s_min(model, plane)
     scores = None
     if auto:  # rank in the orthographic approximation, at its s_min
         near_b, scores = ranking.best_per_frame(model, plane, ortho_low)
-    low = perspective.s_min(model, pixels, focal, centre, near_b, aspect)
+    low = perspective.s_min(model, pixels, focal, centre, near_b, aspect, soft=soft)
     scale = low if isinstance(s, str) and s == "min" else solver.as_scale(scale, frames)
     if clamp:
-        feasible = perspective.solve(model, pixels, focal, centre, scale, near_b, aspect, strict=False)[1]
+        feasible = perspective.solve(model, pixels, focal, centre, scale, near_b, aspect, strict=False, soft=soft)[1]
         scale = np.where(feasible, scale, low)
-    camera, _ = perspective.solve(model, pixels, focal, centre, scale, near_b, aspect)
+    camera, _ = perspective.solve(model, pixels, focal, centre, scale, near_b, aspect, soft=soft)
     joints = perspective.camera_to_model(model, camera)
     confidence = (ranking.confidence(model, plane, ortho_low, near_b)   # in the orthographic approximation
                   if with_confidence else None)
-    return Reconstruction(model, joints, scale, low, limiting, near_b,
-                          np.zeros((frames, len(model.joints)), bool), scores, float(focal), confidence)
-
+    depth = -camera[:, model.joint_index(model.root), 2]
+    return Reconstruction(model, joints, scale, low, limiting, near_b, inferred, scores, float(focal), confidence,
+                          depth, (float(centre[0]), float(centre[1])))

@@ -44,6 +44,7 @@ core_model = harness.submodule("core.model")
 core_body = harness.submodule("core.rigging.body")
 core_series = harness.submodule("core.series.sequence")
 keypoints = harness.submodule("core.keypoints")
+proportions = harness.submodule("core.rigging.proportions")
 bake = harness.submodule("bridge.bake")
 single = harness.submodule("bridge.single")
 cli = harness.submodule("cli")
@@ -351,7 +352,9 @@ except Exception as exc:  # noqa: BLE001 - reported to the test
 def series_errors(rig, model, bone_map, height, source) -> dict:
     """Worst part errors over the keyed frames of a batch run (every 5th frame)."""
     loaded = keypoints.load(source, model=model, min_confidence=0.1)
-    result = core_series.reconstruct_series(model, loaded.points, loaded.frames)
+    # the batch's default: the subject's lengths estimated from the series (the preset where weak)
+    estimated = proportions.estimate_series(model, loaded.points).model(model)
+    result = core_series.reconstruct_series(estimated, loaded.points, loaded.frames)
     world = bake.targets(model, result, bake.Stage(height))
     frames = 1 + (result.frames - result.frames[0])
     worst = {"point_deg": 0.0, "frame_deg": 0.0, "rest_ok": True}

@@ -154,7 +154,9 @@ report["bvh_imported_vs_rig_deg"] = imported_vs_rig(bvh, "BVH")
 report["fbx_imported_vs_rig_deg"] = imported_vs_rig(fbx, "FBX")
 
 loaded = keypoints.load(sample_dir, model=model, min_confidence=0.1)
-result = core_series.reconstruct_series(model, loaded.points, loaded.frames)
+# the batch's own pipeline (the subject's lengths estimated from the series, as the batch keys them)
+result = submodule("core.series.progress").run(bake.solve_steps(
+    bake.SeriesSettings(model, loaded.frames, loaded.points, loaded.confidence)))
 frames = 1 + (result.frames - result.frames[0])
 report["direction_error_deg"] = bone_direction_error(rig, frames, result)
 # quaternion keys are sign-continuous

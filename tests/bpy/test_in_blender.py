@@ -15,7 +15,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from blender_checks import check_series, check_single_photo
+from blender_checks import check_camera, check_series, check_single_photo
 from helpers import BPY_PYTHONS as PYTHONS, ROOT
 import core
 from core.solve.reconstruct import parse_points, reconstruct
@@ -75,6 +75,19 @@ def test_single_photo_end_to_end(python, extension_zip, tmp_path):
     assert "Traceback" not in out.stderr, out.stderr[-3000:]
     check_single_photo(json.loads(next(l for l in out.stdout.splitlines()
                                        if l.startswith("RESULT "))[len("RESULT "):]))
+
+
+@pytest.mark.parametrize("python", PYTHONS or [None], ids=lambda p: Path(p).parent.parent.name if p else "none")
+def test_real_camera_end_to_end(python, extension_zip, tmp_path):
+    """A phone photo's EXIF lens -> a perspective camera -> the rig on the markers through it; the
+    lens setting; a damaged EXIF; the batch with --photo/--lens/--focal in perspective."""
+    if python is None:
+        pytest.skip("no bpy venv configured (PHOTOPOSE_BPY_PYTHONS): run the suite with tools/test.sh")
+    out = subprocess.run([python, str(ROOT / "tests" / "blender" / "e2e_camera.py"), str(extension_zip),
+                          str(tmp_path)], capture_output=True, text=True, timeout=600)
+    assert out.returncode == 0, out.stdout[-3000:] + out.stderr[-3000:]
+    assert "Traceback" not in out.stdout + out.stderr, (out.stdout + out.stderr)[-3000:]
+    check_camera(json.loads(next(l for l in out.stdout.splitlines() if l.startswith("RESULT "))[len("RESULT "):]))
 
 
 def test_blender_bench_script_runs():
