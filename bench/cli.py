@@ -55,6 +55,8 @@ def build_parser() -> argparse.ArgumentParser:
                    help="a BVH clip filmed by fixed cameras: near ends over a series vs frame by frame")
     sub.add_parser("fit-presets", add_help=False,
                    help="fit the human presets' girdles and spine to joint centres (--corpus FILE; see --help)")
+    sub.add_parser("tune-proportions", add_help=False,
+                   help="choose the proportions estimator's settings on the corpus (--corpus FILE)")
     sub.add_parser("phone", add_help=False,
                    help="a BVH subject filmed by a phone: perspective and estimated proportions (--bvh FILE)")
     return parser
@@ -75,6 +77,9 @@ def main(argv: Sequence[str] | None = None) -> int:
         if argv[:1] == ["fit-presets"]:
             from .fit_presets import main as fit_main
             return fit_main(argv[1:])
+        if argv[:1] == ["tune-proportions"]:
+            from .tune_proportions import main as tune_main
+            return tune_main(argv[1:])
         if argv[:1] == ["phone"]:
             from .phone import main as bench_main
             return bench_main(argv[1:])

@@ -281,7 +281,8 @@ def bake_solved(context: bpy.types.Context, settings: SeriesSettings, result: Se
     if fig is not None:
         rig = fig.rig if fig.rig is not None and fig.rig.name in context.scene.objects else None
     if rig is None:
-        rig = rig_io.create_rig(context, model, settings.height_m, settings.rig_name)
+        # a generated rig takes the lengths solved with (the subject's when estimated): it meets the photo
+        rig = rig_io.create_rig(context, result.model, settings.height_m, settings.rig_name)
         if fig is not None:
             fig.rig = rig
     stage = Stage(settings.height_m, root_motion=settings.root_motion, ground=0.0 if settings.ground else None)

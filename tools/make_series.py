@@ -36,7 +36,7 @@ from pathlib import Path
 import numpy as np
 
 ROOT = Path(__file__).resolve().parents[1]
-PRESET = ROOT / "core" / "presets" / "taylor_human.json"
+PRESET = ROOT / "core" / "model" / "presets" / "taylor_human.json"
 
 NAME = "walk"
 FPS = 24
@@ -47,10 +47,13 @@ ANKLE_HEIGHT = 0.065        # ankle joint above the sole (the feet are extra, be
 HEAD_RADIUS = 0.105
 FACING_START, FACING_END = 70.0, 40.0   # degrees between the figure's forward and the camera
 
-# Camera: a long lens far away, slightly elevated, looking at the figure's middle.
+# Camera: a phone's main camera (26 mm equivalent) 3 m away, slightly elevated, looking at the
+# figure's middle.  35 mm equivalence is over the diagonal (43.27 mm for a 36 x 24 mm frame), so a
+# square frame is 43.27 / sqrt(2) = 30.59 mm wide: focal = 26 / 30.59 * 480 = 408 px.
 RESOLUTION = (480, 480)
-LENS_MM, SENSOR_MM = 150.0, 36.0          # horizontal sensor fit: focal = 150/36*480 = 2000 px
-DISTANCE_M = 12.0
+LENS_35MM = 26
+LENS_MM, SENSOR_MM = float(LENS_35MM), math.hypot(36.0, 24.0) / math.sqrt(2.0)
+DISTANCE_M = 3.0
 ELEVATION_DEG = 8.0
 TARGET = np.array([0.0, 0.0, 0.9])
 
@@ -255,6 +258,28 @@ FOOT_BOX = (-0.075, 0.21, 0.045, -ANKLE_HEIGHT, 0.02)   # back, front, half widt
 def _sole_corners(ff, fl, fu):
     back, front, half, sole, _ = FOOT_BOX
     return [x * ff + y * fl + sole * fu for x in (back, front) for y in (-half, half)]
+
+
+# ---------------------------------------------------------------- EXIF: the lens, as a phone writes it
+def add_exif(path: Path, focal_35mm: int) -> None:
+    """Put the one ``eXIf`` chunk after the PNG's IHDR: a little-endian TIFF block whose IFD0 points to an
+    Exif IFD with FocalLengthIn35mmFilm (0xA405, SHORT) = ``focal_35mm`` (TIFF 6.0, EXIF 2.32)."""
+    import struct
+    import zlib
+
+    ifd0 = struct.pack("<H", 1) + struct.pack("<HHII", 0x8769, 4, 1, 26) + struct.pack("<I", 0)
+    exif_ifd = struct.pack("<H", 1) + struct.pack("<HHIHH", 0xA405, 3, 1, focal_35mm, 0) + struct.pack("<I", 0)
+    block = b"II*\x00" + struct.pack("<I", 8) + ifd0 + exif_ifd
+    data = path.read_bytes()
+    assert data[12:16] == b"IHDR"
+    chunks, at = [], 8
+    while at < len(data):                                 # Blender writes its own eXIf (no lens): replaced
+        size = struct.unpack(">I", data[at:at + 4])[0]
+        if data[at + 4:at + 8] != b"eXIf":
+            chunks.append(data[at:at + 12 + size])
+        at += 12 + size
+    chunk = struct.pack(">I", len(block)) + b"eXIf" + block + struct.pack(">I", zlib.crc32(b"eXIf" + block))
+    path.write_bytes(data[:8] + chunks[0] + chunk + b"".join(chunks[1:]))
 
 
 # ---------------------------------------------------------------- camera
@@ -652,6 +677,7 @@ def render(out: Path, frames: int, L, cam, poses, blend: str | None) -> list[flo
         t0 = time.perf_counter()
         bpy.ops.render.render(write_still=True)
         times.append(time.perf_counter() - t0)
+        add_exif(out / image_file(f), LENS_35MM)
     assert worst < 5e-3, f"projection differs from world_to_camera_view by {worst} px"
     print(f"projection vs world_to_camera_view: max {worst:.2e} px")
     if blend:

@@ -2,10 +2,11 @@
 
 A segment's image is never longer than ``s`` times its length, and over a long series nearly every
 segment is seen nearly parallel to the image at some point.  Each frame's scale is estimated from
-the lengths (its ``s_min``), taken as the moving maximum over :data:`WINDOW` frames (a subject whose
-distance changes slowly; the maximum: the frame where the most parallel segment shows its length),
-and each segment's length is a high percentile of its image length over that scale; the two steps
-repeat a few times from the model's own lengths.  Left and right segments are averaged (people are
+the lengths (its ``s_min``; with :data:`WINDOW` > 1 the moving maximum over that many frames), and
+each segment's length is a high percentile (:data:`PERCENTILE`) of its image length over its
+frame's scale, so a subject may walk toward the camera; the two steps repeat :data:`ROUNDS` times
+from the model's own lengths.  :data:`PERCENTILE` and :data:`WINDOW` were chosen on the training
+corpus (``python3 -m bench tune-proportions``), not on the subject the phone benchmark reports.  Left and right segments are averaged (people are
 nearly symmetric, and a side that faces away half the time is estimated as well as the other).
 
 Only segments that set the scale (:attr:`Segment.scale`: limbs, girdles, spine) are estimated; a
@@ -25,8 +26,8 @@ from ..errors import InputError
 from ..model import Model
 from ..solve import solver
 
-PERCENTILE = 98.0
-WINDOW = 1001
+PERCENTILE = 95.0
+WINDOW = 1
 ROUNDS = 4
 MIN_FRAMES = 20
 PLAUSIBLE = (0.75, 1.33)

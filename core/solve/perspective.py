@@ -367,3 +367,14 @@ def near_of(model: Model, camera: np.ndarray) -> np.ndarray:
             q_nearer = -camera[:, q, 2] < foot
             near[:, g] = q_nearer if model.joint_index(model.tree[g].b) == q else ~q_nearer
     return near
+
+
+def orthographic_pixels(pixels: np.ndarray, camera: np.ndarray, focal: float, principal: np.ndarray,
+                        anchor_depth: np.ndarray) -> np.ndarray:
+    """The pixels ``(F, n, 2)`` a scaled-orthographic camera of scale ``focal / anchor_depth`` would
+    see of the camera-frame poses ``camera`` ``(F, J, 3)`` that the pinhole saw at ``pixels``: each
+    joint's offset from the principal point scaled by its depth over ``anchor_depth``.  The image
+    perspective no longer distorts, for choosing near ends and estimating lengths on it."""
+    n = pixels.shape[1]
+    factor = -camera[:, :n, 2] / np.asarray(anchor_depth, dtype=float).reshape(-1, 1)
+    return principal + (pixels - principal) * factor[..., None]
