@@ -194,8 +194,7 @@ def _perspective(model: Model, pixels: np.ndarray, plane: np.ndarray, s: Any, sc
     """The perspective branch of :func:`reconstruct`: ``s`` is ``focal / anchor depth`` and
     is checked against the perspective ``s_min``, not the orthographic one."""
     frames = len(pixels)
-    centre = (np.asarray(principal, dtype=float) if principal is not None
-              else perspective.default_principal(pixels))
+    centre = principal if principal is not None else perspective.default_principal(pixels)
     focal, centre = perspective.check_camera(focal, centre)
     inferred = np.zeros((frames, len(model.joints)), bool)
     if np.isnan(pixels).any():

@@ -277,9 +277,9 @@ def test_bad_focal_and_principal_point():
         reconstruct(HUMAN, pixels, s=10.0, focal=800.0, principal=[1, 2, 3])
     with pytest.raises(InputError, match="principal point"):
         reconstruct(HUMAN, pixels, s=10.0, focal=800.0, principal=[1, float("inf")])
-    pixels[0] = np.nan
-    with pytest.raises(InputError, match="every joint"):
-        reconstruct(HUMAN, pixels, s=10.0, focal=800.0)
+    hand = HUMAN.observed.index("left_hand")
+    pixels[hand] = np.nan        # a hidden joint with a focal length: inferred, not refused
+    assert reconstruct(HUMAN, pixels, focal=800.0).inferred[0, HUMAN.joint_index("left_hand")]
 
 
 # ====================================================================== near mapping
