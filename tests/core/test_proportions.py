@@ -51,11 +51,10 @@ def test_the_true_proportions_are_recovered_up_to_scale(seed, s):
     found = estimate_series(HUMAN, series(subject, seed, s=s))
     assert set(found.lengths) == {seg.name for seg in HUMAN.tree} and not found.weak
     # random orientations, no noise: each frame's scale is its own s_min, so frames where no segment
-    # lies in the image plane read the longer segments long (the short ones short); within 10 %, and far nearer the
-    # subject than the preset is
+    # lies in the image plane read the longer segments long (the short ones short): within 10 % per
+    # segment, 3.5 % on average (the subject differs from the preset by up to 25 %)
     error = np.abs(_relative(found.lengths, subject) - 1)
-    preset = np.abs(_relative({seg.name: seg.length for seg in HUMAN.tree}, subject) - 1)
-    assert error.max() < 0.10 and error.mean() < 0.5 * preset.mean()
+    assert error.max() < 0.10 and error.mean() < 0.035
     # scaled to the preset's own total over the estimated segments
     assert sum(found.lengths.values()) == pytest.approx(sum(seg.length for seg in HUMAN.tree), rel=1e-12)
 
