@@ -134,8 +134,7 @@ depth = back[..., 1]
 centre = np.asarray(result.principal)
 pixels = np.stack([centre[0] + result.focal * back[..., 0] / depth, centre[1] - result.focal * back[..., 2] / depth], -1)
 reprojection = np.nanmax(np.linalg.norm(pixels[:, observed] - loaded.points, axis=-1))
-print(f"  keyed rig seen through the lens onto the detected keypoints: worst {reprojection:.3f} px (float32 keys; a "
-      f"frame with a hidden middle joint is placed from the orthographic inference, off by a few pixels)")
+print(f"  keyed rig seen through the lens onto the detected keypoints: worst {reprojection:.3f} px (float32 keys)")
 
 
 def draw(image_path: str, lines: list, dots: np.ndarray, target: str) -> None:

@@ -394,6 +394,12 @@ def _perspective(model: Model, observed: np.ndarray, ortho: Series, policy: Any,
                                      soft[f:f + 1], ortho.s[f]) for f in range(count)])
     scale = _policy(model, low, np.zeros(count, np.intp), ortho.frames, policy, window, s_overrides)
     camera, ok = perspective.solve(model, pixels, focal, centre, scale, ortho.near, aspect, strict=False, soft=soft)
+    if ortho.inferred.any():   # hidden joints again, on the image perspective no longer distorts
+        pixels = occlusion.through_pinhole(model, observed, pixels, camera, ortho.near, ortho.inferred, focal,
+                                           centre, aspect, ortho.frames)
+        again, ok_again = perspective.solve(model, pixels, focal, centre, scale, ortho.near, aspect, strict=False,
+                                            soft=soft)
+        camera, ok = np.where(ok_again[:, None, None], again, camera), ok | ok_again
     yield "perspective", 1, 2
     fallback = perspective.camera_frame(ortho.joints, ortho.s, focal, centre, aspect)
     camera = np.where(ok[:, None, None], camera, fallback)

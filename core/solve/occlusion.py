@@ -269,3 +269,35 @@ def _end(model, topo, j, filled, dz, s, aspect):
     dz = dz.copy()
     dz[k] = _oriented(model, k, p) * (Pj[2] - pose[p, 2])
     return filled, dz
+
+
+def through_pinhole(model: Model, observed: np.ndarray, completed: np.ndarray, camera: np.ndarray,
+                    near: np.ndarray, inferred: np.ndarray, focal: float, principal: np.ndarray,
+                    aspect: float = 1.0, frames: np.ndarray | None = None) -> np.ndarray:
+    """Pixels ``(F, n, 2)`` for the hidden joints (NaN in ``observed``) of frames solved through a
+    pinhole (``camera`` ``(F, J, 3)``, from the pixels ``completed`` in the orthographic
+    approximation): each such frame is inferred again, with ``near``, on the pixels a
+    scaled-orthographic camera would have seen of ``camera`` (:func:`core.solve.perspective.orthographic_pixels`,
+    where perspective no longer distorts the image), and its hidden joints are seen through the
+    pinhole.  Located joints keep their pixels; a frame the pinhole could not solve, or that cannot
+    be inferred again, keeps ``completed``."""
+    from . import perspective
+
+    out = np.array(completed, dtype=float)
+    root = model.joint_index(model.root)     # the orthographic pose's z = 0, at depth focal / s
+    for f in np.flatnonzero(inferred.any(-1)):
+        if not np.isfinite(camera[f]).all():
+            continue
+        depth = -camera[f, root, 2]
+        flat = perspective.orthographic_pixels(observed[f:f + 1], camera[f:f + 1], focal, principal,
+                                               np.array([depth]))[0]
+        plane = solver.image_plane(model, flat[None], aspect)
+        s = max(focal / depth, float(solver.s_min(model, plane)[0][0]), float(reach_s_min(model, plane)[0]))
+        try:
+            pose, _, _ = infer_frame(model, flat, s, near[f], aspect, int(frames[f]) if frames is not None else f)
+        except InferenceError:
+            continue
+        seen = perspective.project(perspective.camera_frame(pose[None], np.array([s]), focal, principal, aspect),
+                                   focal, principal, aspect)[0, :len(model.observed)]
+        out[f] = np.where(np.isnan(observed[f]), seen, observed[f])
+    return out

@@ -201,6 +201,7 @@ def _perspective(model: Model, pixels: np.ndarray, plane: np.ndarray, s: Any, sc
         # hidden joints: inferred in the orthographic approximation, then seen through the pinhole
         ortho = reconstruct(model, pixels, s="min", near="auto" if auto else near_b, aspect=aspect,
                             with_confidence=False)
+        observed = pixels
         pixels = perspective.complete(model, pixels, ortho.joints, ortho.s, focal, centre, aspect)
         plane = solver.image_plane(model, pixels, aspect)
         inferred, near_b = ortho.inferred, ortho.near.copy()
@@ -215,6 +216,11 @@ def _perspective(model: Model, pixels: np.ndarray, plane: np.ndarray, s: Any, sc
     if clamp:
         feasible = perspective.solve(model, pixels, focal, centre, scale, near_b, aspect, strict=False, soft=soft)[1]
         scale = np.where(feasible, scale, low)
+    if inferred.any():      # hidden joints again, on the image perspective no longer distorts
+        camera, _ = perspective.solve(model, pixels, focal, centre, scale, near_b, aspect, strict=False, soft=soft)
+        pixels = occlusion.through_pinhole(model, observed, pixels, camera, near_b, inferred, focal, centre, aspect)
+        low = perspective.s_min(model, pixels, focal, centre, near_b, aspect, soft=soft)
+        scale = low if isinstance(s, str) and s == "min" else scale
     camera, _ = perspective.solve(model, pixels, focal, centre, scale, near_b, aspect, soft=soft)
     joints = perspective.camera_to_model(model, camera)
     confidence = (ranking.confidence(model, plane, ortho_low, near_b)   # in the orthographic approximation

@@ -117,6 +117,19 @@ def test_hidden_joints_are_inferred_and_the_located_ones_stay_on_their_rays():
     assert_on_rays(HUMAN, result, pixels, focal, centre)
 
 
+@FEW
+@given(seed=seeds)
+def test_a_hidden_middle_joint_leaves_the_located_ones_on_their_rays(seed):
+    focal, centre = 1500.0, (540.0, 960.0)
+    camera = scene(HUMAN, seed, 4, 2.5)
+    pixels = pinhole(HUMAN, camera, focal, centre)
+    pixels[1, HUMAN.observed.index("left_elbow")] = np.nan          # between two located joints
+    result = reconstruct_series(HUMAN, pixels, swaps="off", focal=focal, principal=centre)
+    assume(1 in result.frames and not [f for f in result.flags if f.kind == "camera"])
+    assert result.inferred[list(result.frames).index(1), HUMAN.joint_index("left_elbow")]
+    assert_on_rays(HUMAN, result, pixels, focal, centre, atol=1e-3)
+
+
 def test_a_long_focal_length_is_the_orthographic_series():
     camera = scene(HUMAN, 2, 8, 3.0)
     flat = camera.copy()
