@@ -21,6 +21,8 @@ onto the camera-frame truth, in cm, mean over frames and cameras.
    vs the focal known.
 3. *Lengths*: the series' estimate against the truth (both normalised over the estimated segments),
    mean relative error per segment, beside the preset's.
+4. *Cost*: the whole clip (every frame) through one camera, solved orthographically and through the
+   pinhole (wall time, one run).
 Prints; asserts nothing.
 """
 
@@ -91,6 +93,17 @@ def run(bvh_path: str, distance: float = 3.0, noise: float = 2.0, every: int = 4
                                                      principal=centre if focal else None)
                 rows.setdefault(f"series end to end, {label} lengths: {camera_label}", []).append(
                     _rms(lengths, result.joints, truth[result.frames]))
+    # the pinhole's cost: the whole clip (every frame) through one camera, orthographic and perspective
+    whole = subjects.body25_points(motion, 1)
+    view = subjects.phone_view(whole, distance, YAWS[1])
+    pixels = np.stack([view.pixels[name] for name in model.observed], 1)
+    pixels = pixels + rng.uniform(-noise, noise, pixels.shape)
+    seconds = {}
+    for label, focal in (("orthographic", None), ("through the pinhole", view.focal)):
+        started = time.perf_counter()
+        sequence.reconstruct_series(model, pixels, np.arange(len(pixels)), focal=focal,
+                                    principal=np.array(view.image, float) / 2 if focal else None)
+        seconds[label] = time.perf_counter() - started
     out = [f"{bvh_path.rsplit('/', 1)[-1]}: {len(points['neck'])} frames (every {every}th) x {len(YAWS)} phone "
            f"cameras at {distance:g} m, 26 mm equiv., 1080 x 1920 px, +-{noise:g} px; BODY_25; "
            "RMS over 14 body joints after similarity alignment"]
@@ -101,6 +114,8 @@ def run(bvh_path: str, distance: float = 3.0, noise: float = 2.0, every: int = 4
                f"{100 * np.mean(length_errors):.1f}% (the preset: {100 * np.mean(preset_errors):.1f}%); "
                f"segments kept at the preset as weak: {np.mean(weak_counts):.1f} of {int(mask.sum())} per camera; "
                f"estimate {1000 * np.mean(timing):.1f} ms per series")
+    out.append(f"  a {len(pixels)}-frame series (every frame of the clip, one camera): "
+               + ", ".join(f"{label} {value:.2f} s" for label, value in seconds.items()))
     return "\n".join(out)
 
 

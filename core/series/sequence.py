@@ -382,8 +382,8 @@ def _perspective(model: Model, observed: np.ndarray, ortho: Series, policy: Any,
     approximation), joints from the exact pinhole solver (:func:`core.solve.perspective.solve`) at
     ``s`` from ``policy`` over the perspective ``s_min``; a frame the pinhole cannot fit with these
     near ends keeps its orthographic pose and is flagged."""
-    yield "perspective", 0, 2
     count = len(ortho.frames)
+    yield "perspective", 0, count
     # the inferred joints' pixels: the orthographic pose seen through the pinhole
     pixels = perspective.complete(model, observed, ortho.joints, ortho.s, focal, centre, aspect)
     soft = perspective.soft_segments(model, ortho.inferred)
@@ -400,7 +400,6 @@ def _perspective(model: Model, observed: np.ndarray, ortho: Series, policy: Any,
         again, ok_again = perspective.solve(model, pixels, focal, centre, scale, ortho.near, aspect, strict=False,
                                             soft=soft)
         camera, ok = np.where(ok_again[:, None, None], again, camera), ok | ok_again
-    yield "perspective", 1, 2
     fallback = perspective.camera_frame(ortho.joints, ortho.s, focal, centre, aspect)
     camera = np.where(ok[:, None, None], camera, fallback)
     root = model.joint_index(model.root)
@@ -411,7 +410,7 @@ def _perspective(model: Model, observed: np.ndarray, ortho: Series, policy: Any,
     flags = list(ortho.flags) + [Flag(int(ortho.frames[f]), "camera", "no depth lets every segment reach its "
                                       "joint's viewing ray with these near ends: solved in scaled orthography")
                                  for f in np.flatnonzero(~ok)]
-    yield "perspective", 2, 2
+    yield "perspective", count, count
     return replace(ortho, joints=joints, s=scale, s_min=np.where(ok, low, ortho.s_min),
                    flags=tuple(sorted(flags, key=lambda x: (x.frame, x.kind))), focal=focal,
                    principal=(float(centre[0]), float(centre[1])), depth=depth)

@@ -170,7 +170,7 @@ def _ray_point_at(ray: np.ndarray, base: np.ndarray, length: float, nearer: np.n
 
 
 _SCAN = 512
-_BISECT = 60
+_BISECT = 40
 
 
 def _midchild(model, pixels, out, r, s, near, aspect, anchor, t0, k, have, p, q, g) -> np.ndarray:
@@ -250,36 +250,71 @@ def _midchild(model, pixels, out, r, s, near, aspect, anchor, t0, k, have, p, q,
     return ok
 
 
+#: Depths scanned for the perspective ``s_min``, as factors of the orthographic one: first the
+#: usual range finely, then, for frames whose smallest feasible scale lies outside it, a wide one.
+NEAR_FACTORS = np.geomspace(0.7, 2.0, 24)
+_WAYS = 9
+WIDE_FACTORS = np.geomspace(0.3, 10.0, 80)
+
+
+def _first_feasible(model: Model, pixels: np.ndarray, focal: float, principal, near: np.ndarray,
+                    aspect: float, soft: np.ndarray | None, ortho: np.ndarray, factors: np.ndarray
+                    ) -> tuple[np.ndarray, np.ndarray]:
+    """``(grid (F, G), feasible (F, G))`` of a scan of ``ortho * factors``."""
+    frames = len(pixels)
+    grid = ortho[:, None] * factors[None, :]
+    flat_soft = None if soft is None else np.repeat(soft, len(factors), axis=0)
+    ok = solve(model, np.repeat(pixels, len(factors), axis=0), focal, principal, grid.ravel(),
+               np.repeat(near, len(factors), axis=0), aspect, strict=False,
+               soft=flat_soft)[1].reshape(frames, len(factors))
+    return grid, ok
+
+
 def s_min(model: Model, pixels: np.ndarray, focal: float, principal, near: np.ndarray,
-          aspect: float = 1.0, iterations: int = 60, soft: np.ndarray | None = None) -> np.ndarray:
+          aspect: float = 1.0, iterations: int = 11, soft: np.ndarray | None = None) -> np.ndarray:
     """Smallest feasible ``s`` per frame (the largest anchor depth where every segment
     reaches its ray), by a geometric scan around the orthographic ``s_min`` and bisection.
 
     Feasible scales form an interval, not a half-line: too close to the camera a
-    near root falls behind it.  Raises :class:`ScaleError` when the scan finds none.
+    near root falls behind it (and a narrow pocket between scan steps can be missed).  Raises
+    :class:`ScaleError` when the scan finds none.
     """
     plane = solver.image_plane(model, pixels, aspect)
     ortho = solver.s_min(model, plane)[0]
-    factors = np.geomspace(0.25, 16.0, 97)
     frames = len(pixels)
-    grid = ortho[:, None] * factors[None, :]                       # (F, G)
-    flat_pixels = np.repeat(pixels, len(factors), axis=0)
-    flat_near = np.repeat(near, len(factors), axis=0)
-    flat_soft = None if soft is None else np.repeat(soft, len(factors), axis=0)
-    ok = solve(model, flat_pixels, focal, principal, grid.ravel(), flat_near, aspect,
-               strict=False, soft=flat_soft)[1].reshape(frames, len(factors))
-    if not ok.any(axis=1).all():
-        f = int(np.flatnonzero(~ok.any(axis=1))[0])
-        raise ScaleError(f"frame {f}: no depth found where every segment reaches its joint's viewing "
-                         f"ray (s from {grid[f, 0]:.4g} to {grid[f, -1]:.4g}); check the focal length "
-                         "and the near ends")
+    grid, ok = _first_feasible(model, pixels, focal, principal, near, aspect, soft, ortho, NEAR_FACTORS)
+    wide = ok[:, 0] | ~ok.any(axis=1)        # feasible at the range's start, or nowhere in it
+    if wide.any():
+        rows = np.flatnonzero(wide)
+        wide_grid, wide_ok = _first_feasible(model, pixels[rows], focal, principal, near[rows], aspect,
+                                             None if soft is None else soft[rows], ortho[rows], WIDE_FACTORS)
+        if not wide_ok.any(axis=1).all():
+            f = int(rows[np.flatnonzero(~wide_ok.any(axis=1))[0]])
+            raise ScaleError(f"frame {f}: no depth found where every segment reaches its joint's viewing "
+                             f"ray (s from {ortho[f] * WIDE_FACTORS[0]:.4g} to {ortho[f] * WIDE_FACTORS[-1]:.4g}); "
+                             "check the focal length and the near ends")
+        first_wide = wide_ok.argmax(axis=1)
+        hi_wide = wide_grid[np.arange(len(rows)), first_wide]
+        lo_wide = np.where(first_wide > 0, wide_grid[np.arange(len(rows)), np.maximum(first_wide - 1, 0)], hi_wide)
     first = ok.argmax(axis=1)
     hi = grid[np.arange(frames), first]
     lo = np.where(first > 0, grid[np.arange(frames), np.maximum(first - 1, 0)], hi)
+    if wide.any():
+        hi[rows], lo[rows] = hi_wide, lo_wide
+    # a 9-way search: each pass solves 8 depths between lo (infeasible) and hi (feasible) at once
+    steps = np.arange(1, _WAYS) / _WAYS
     for _ in range(iterations):
-        mid = 0.5 * (lo + hi)
-        good = solve(model, pixels, focal, principal, mid, near, aspect, strict=False, soft=soft)[1]
-        hi, lo = np.where(good, mid, hi), np.where(good, lo, mid)
+        points = lo[:, None] + (hi - lo)[:, None] * steps[None, :]            # (F, 8)
+        _, good = solve(model, np.repeat(pixels, len(steps), axis=0), focal, principal, points.ravel(),
+                        np.repeat(near, len(steps), axis=0), aspect, strict=False,
+                        soft=None if soft is None else np.repeat(soft, len(steps), axis=0))
+        good = good.reshape(frames, len(steps))
+        found = good.any(axis=1)
+        k = good.argmax(axis=1)
+        new_hi = np.where(found, points[np.arange(frames), k], hi)
+        lo = np.where(found & (k > 0), points[np.arange(frames), np.maximum(k - 1, 0)],
+                      np.where(found, lo, points[:, -1]))
+        hi = new_hi
     return hi
 
 

@@ -129,10 +129,16 @@ def test_demo_series_runs_and_reports_its_accuracy(extension_zip, tmp_path):
                          capture_output=True, text=True, timeout=300, cwd=ROOT)
     assert out.returncode == 0, out.stdout[-2000:] + out.stderr[-2000:]
     assert "Traceback" not in out.stdout + out.stderr
-    for name in ("walk.blend", "walk.bvh", "overlay_0000.png", "overlay_0020.png", "novel_view.png"):
+    for name in ("walk.blend", "walk_orthographic.blend", "walk.bvh", "overlay_0000.png", "overlay_0020.png",
+                 "novel_view.png"):
         assert (tmp_path / name).stat().st_size > 0, name
-    assert "joint RMS: mean" in out.stdout and "near ends right:" in out.stdout
-    assert "inferred joints: left_elbow (frame 20)" in out.stdout
+    # the lens is read from the first photo's EXIF; accuracy with and without it
+    assert "camera: 26 mm (35 mm equiv.), from the photo's EXIF: focal length 408 px on 480 x 480" in out.stdout
+    assert "camera: no lens given: scaled orthography" in out.stdout
+    assert "joint RMS with the lens" in out.stdout and "joint RMS without it" in out.stdout
+    assert "near ends right:" in out.stdout and "inferred joints: left_elbow (frame 20)" in out.stdout
+    worst = float(out.stdout.split("onto the detected keypoints: worst ")[1].split(" px")[0])
+    assert worst < 0.5                        # the keyed rig meets the keypoints through the lens
 
 
 def test_series_bench_script_runs():
