@@ -31,7 +31,7 @@ import tempfile
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 sys.path.insert(0, ROOT)  # dev tool: the repository's bench package (bench.harness installs the zip)
 from bench import harness  # noqa: E402
-from bench import bvh as bvh_io  # noqa: E402
+from bench import bvh as bvh_io, subjects  # noqa: E402
 
 parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
 parser.add_argument("--bvh", required=True, help="a CMU BVH clip in metres (cmu_131_01.bvh)")
@@ -56,49 +56,20 @@ keypoints = harness.submodule("core.keypoints")
 core_series = harness.submodule("core.series.sequence")
 
 motion = bvh_io.read_bvh(args.bvh)
-# keypoints that are not joints ride on the bones they belong to: virtual end sites added to the
-# skeleton (parent, offset in the parent's rest frame), so every one is rigid with its bone
-rest_left = np.sign(motion.offsets[motion.index("LeftHip")][0]) * np.array([1.0, 0.0, 0.0])   # CMU: +X
-rest_up = np.array([0.0, 1.0, 0.0])
-rest_fwd = np.cross(rest_left, rest_up)
-virtual = {}
-for side, s_ in (("left", "Left"), ("right", "Right")):
-    out_ = rest_left if side == "left" else -rest_left
-    toe_end = motion.offsets[motion.index(s_ + "Toe_End")]
-    toe = motion.offsets[motion.index(s_ + "Toe")]
-    virtual[f"{side}_small_toe"] = (s_ + "Toe", 0.7 * toe_end + 0.04 * out_)
-    virtual[f"{side}_heel"] = (s_ + "Ankle", -0.06 * toe / np.linalg.norm(toe) - 0.05 * rest_up)
-virtual["nose"] = ("Head", 0.10 * rest_fwd + 0.02 * rest_up)
-for side, sign in (("left", 1.0), ("right", -1.0)):
-    virtual[f"{side}_eye"] = ("Head", 0.08 * rest_fwd + 0.05 * rest_up + sign * 0.032 * rest_left)
-    virtual[f"{side}_ear"] = ("Head", 0.03 * rest_up + sign * 0.075 * rest_left)
-parents = list(motion.parents) + [motion.index(parent) for parent, _ in virtual.values()]
-offsets = np.concatenate([motion.offsets, np.array([offset for _, offset in virtual.values()])])
-channels = list(motion.channels) + [()] * len(virtual)
-everything = bvh_io.forward_kinematics(parents, offsets, channels, motion.values)[::args.every]
-P = everything[:, :len(motion.names)]                  # (F, J, 3) metres, Y up
-F = len(P)
-
-
-def j(name: str) -> np.ndarray:
-    return P[:, motion.index(name)]
+# BODY_25's points from the clip (bench.subjects: joint centres, and virtual end sites riding rigidly
+# on their bones for the points that are not joints)
+points = subjects.body25_points(motion, args.every)
+stature_points = points.pop("head_top")
+F = len(points["neck"])
 
 
 def unit(v: np.ndarray) -> np.ndarray:
     return v / np.linalg.norm(v, axis=-1, keepdims=True)
 
 
-neck, mid_hip = (j("LeftShoulder") + j("RightShoulder")) / 2, (j("LeftHip") + j("RightHip")) / 2
-left = unit(j("LeftShoulder") - j("RightShoulder"))
+neck, mid_hip = points["neck"], points["mid_hip"]
+left = unit(points["left_shoulder"] - points["right_shoulder"])
 forward = unit(np.cross(left, unit(neck - mid_hip)))     # the torso's facing (left x up)
-points = {"neck": neck, "mid_hip": mid_hip}
-for side, s_ in (("left", "Left"), ("right", "Right")):
-    for name, bone in (("shoulder", "Shoulder"), ("elbow", "Elbow"), ("wrist", "Wrist"), ("hip", "Hip"),
-                       ("knee", "Knee"), ("ankle", "Ankle")):
-        points[f"{side}_{name}"] = j(s_ + bone)
-    points[f"{side}_big_toe"] = j(s_ + "Toe_End")
-for k, name in enumerate(virtual):
-    points[name] = everything[:, len(motion.names) + k]
 
 # a scaled-orthographic camera: yaw from the start facing, elevation above
 start = np.arctan2(forward[0, 0], forward[0, 2])
@@ -109,7 +80,8 @@ cam_y = np.cross(towards, cam_x)
 centre = mid_hip.mean(0)
 camera = {name: np.stack([((p - centre) * cam_x).sum(-1), ((p - centre) * cam_y).sum(-1),
                           ((p - centre) * towards).sum(-1)], -1) for name, p in points.items()}
-height = float(np.percentile(np.linalg.norm(j("Head_End") - (j("LeftAnkle") + j("RightAnkle")) / 2, axis=-1), 90))
+height = float(np.percentile(np.linalg.norm(stature_points - (points["left_ankle"] + points["right_ankle"]) / 2,
+                                            axis=-1), 90))
 s = 400.0 / height                                                        # pixels per metre (head to ankles)                                                        # pixels per metre
 rng = np.random.default_rng(args.seed)
 order = json.load(open(os.path.join(ROOT, "core", "keypoints", "formats", "openpose_body25.json")))["keypoints"]
@@ -132,7 +104,7 @@ metarig = bpy.context.active_object
 blend = os.path.join(work, "clip.blend")
 model = core_model.load_model("body25")
 # the subject's own lengths (mean 3D length over the clip, in the preset's units of H / 100)
-stature = float(np.percentile(np.linalg.norm(j("Head_End") - (j("LeftAnkle") + j("RightAnkle")) / 2, axis=-1), 90))
+stature = height
 own = model.with_lengths({seg.name: float(np.linalg.norm(camera[seg.b] - camera[seg.a], axis=-1).mean() / stature
                                           * model.figure_height) for seg in model.tree})
 own_path = os.path.join(work, "subject_131.json")

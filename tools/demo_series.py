@@ -96,7 +96,9 @@ def accuracy(result, keyed) -> np.ndarray:
 
 blend, bvh = os.path.join(out, "walk.blend"), os.path.join(out, "walk.bvh")
 settings, result, frames, keyed = batch(blend, ["--photo", first_photo], bvh, show=True)
+print("$ ... the same without --photo (no lens: scaled orthography), into walk_orthographic.blend")
 _, flat, _, flat_keyed = batch(os.path.join(out, "walk_orthographic.blend"), [])
+print()
 rig = bpy.data.objects.get("PhotoPoseRig")
 bpy.ops.wm.open_mainfile(filepath=blend)          # back to the perspective result
 scene = bpy.context.scene
