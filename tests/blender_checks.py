@@ -154,6 +154,9 @@ def check_series(r: dict) -> None:
         assert ui[key][0] == ["FINISHED"], (key, ui[key])
     assert ui["frame_range"] == [1, 48] and ui["photos"] == 48 and ui["photo_at_11"] == "walk_000000000010.png"
     assert ui["scrub_marker_error_px"] < 1e-3
+    # the photos' EXIF lens: a perspective camera, and the baked rig on the keypoints through it
+    assert ui["lens"].startswith("26 mm (35 mm equiv.), from the photo's EXIF") and ui["camera_type"] == "PERSP"
+    assert ui["baked_through_lens_px"] < 0.5, ui["baked_through_lens_px"]
     assert ui["hidden_marker_hidden"] and ui["shown_again"]
     assert ui["rig_keys"] == [48] and ui["rebake_keys"] == [48] and ui["flags"] >= 1
     assert ui["overrides"] == [[10, "near", "left_forearm", ui["overrides"][0][3]]]

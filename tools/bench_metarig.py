@@ -53,7 +53,8 @@ cli = harness.submodule("cli")
 core_model = harness.submodule("core.model")
 bonemap_io = harness.submodule("bridge.bonemap")
 keypoints = harness.submodule("core.keypoints")
-core_series = harness.submodule("core.series.sequence")
+bake = harness.submodule("bridge.bake")
+progress = harness.submodule("core.series.progress")
 
 motion = bvh_io.read_bvh(args.bvh)
 # BODY_25's points from the clip (bench.subjects: joint centres, and virtual end sites riding rigidly
@@ -129,18 +130,21 @@ GROUPS = {"upper arms": [("left_shoulder", "left_elbow"), ("right_shoulder", "ri
           "feet": [("left_ankle", "left_big_toe"), ("right_ankle", "right_big_toe")]}
 
 
-def run(model_arg: str, used) -> tuple[dict, float]:
+def run(model_arg: str, used, lengths: str) -> tuple[dict, float]:
     """The batch onto the metarig with ``--model model_arg``; the keyed bones against the truth."""
     err = io.StringIO()
     with contextlib.redirect_stderr(err), contextlib.redirect_stdout(io.StringIO()):
-        code = cli.main(["batch", "--keypoints", kp_dir, "--model", model_arg, "--rig", metarig.name, "--map", "auto",
+        code = cli.main(["batch", "--keypoints", kp_dir, "--model", model_arg, "--lengths", lengths,
+                         "--rig", metarig.name, "--map", "auto",
                          "--out", blend, "--quiet"])
     if code != 0:
         print(err.getvalue())
         raise SystemExit(code)
     bone_map = bonemap_io.detect(metarig, used).map
     loaded = keypoints.load(kp_dir, model=used, min_confidence=0.1)
-    result = core_series.reconstruct_series(used, loaded.points, loaded.frames)
+    # the batch's own solve (its lengths: the subject's estimated from the series, or the model's)
+    result = progress.run(bake.solve_steps(bake.SeriesSettings(used, loaded.frames, loaded.points, loaded.confidence,
+                                                               lengths=lengths)))
     errors = {g: [] for g in GROUPS}
     errors["head (ear line)"] = []
     pipeline = []
@@ -159,8 +163,9 @@ def run(model_arg: str, used) -> tuple[dict, float]:
     return errors, max(pipeline)
 
 
-runs = {"preset proportions (the default)": run("body25", model),
-        "the subject's own proportions (--model FILE)": run(own_path, own)}
+runs = {"the subject's proportions estimated from the series (the default)": run("body25", model, "estimated"),
+        "the preset's proportions (--lengths preset)": run("body25", model, "preset"),
+        "the subject's own proportions (--model FILE --lengths preset)": run(own_path, own, "preset")}
 print(f"{os.path.basename(args.bvh)}: {F} frames (every {args.every}th), BODY_25 with toes, scaled-orthographic camera "
       f"{args.yaw:g} deg from the start facing, {args.elevation:g} deg above, +-{args.noise:g} px; "
       f"batch --model body25 --rig metarig --map auto")

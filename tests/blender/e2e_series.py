@@ -313,6 +313,24 @@ ui["shown_again"] = not markers["left_elbow"].hide_viewport
 ui["bake"] = run(bpy.ops.photo_pose.bake_series)
 rig = fig.rig
 ui["rig_keys"] = sorted({len(v) for v in keys_of(rig).values()})
+# the sample's photos carry their lens in EXIF (26 mm equivalent): the baked rig through that camera
+from bpy_extras.object_utils import world_to_camera_view  # noqa: E402
+from mathutils import Vector  # noqa: E402
+
+ui["lens"] = submodule("bridge.camera").describe(fig)
+ui["camera_type"] = fig.camera.data.type
+width_px, height_px = photo_io.image_size(photo)
+worst = 0.0
+for frame in (11, 31):
+    scene.frame_set(frame)
+    bpy.context.view_layer.update()
+    posed = submodule("bridge.bonemap").posed_joints(rig, model)
+    for j, name in enumerate(model.observed):
+        u, v = pixels[frame - 1, j]
+        if not np.isnan(u):
+            p = world_to_camera_view(scene, fig.camera, Vector(tuple(posed[name])))
+            worst = max(worst, abs(p.x * width_px - u), abs((1 - p.y) * height_px - v))
+ui["baked_through_lens_px"] = float(worst)
 ui["flags"] = len(fig.flags)
 # scrubbing a baked series shows each frame's own near-end confidence and what to check first
 figure_io = submodule("bridge.figure")
