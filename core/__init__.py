@@ -12,7 +12,8 @@ import each other (each imports only from those above it):
 - :mod:`.rank`: the plausibility prior and ranked near-end choices;
 - :mod:`.keypoints`: detector files (OpenPose, COCO, MediaPipe, CSV, tracks) as a series;
 - :mod:`.series`: a photo series solved jointly over frames, smoothing;
-- :mod:`.rigging`: bone maps, bone rotations from joint positions, proportions.
+- :mod:`.rigging`: bone maps, bone rotations from joint positions, proportions;
+- :mod:`.camera`: a photo's lens, from its EXIF or typed, as a focal length in pixels.
 
 (:mod:`.solve` and :mod:`.rank` need each other's leaves: ``solve.reconstruct``
 and ``solve.occlusion`` use ``rank``, which uses ``solve.solver``; no module
