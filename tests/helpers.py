@@ -452,8 +452,10 @@ def cmu_like_clip(frames: int, seed: int = 3) -> str:
     for side, x in (("Left", 1), ("Right", -1)):
         hip = add(f"{side}Hip", hips, (0.07 * x, -0.09, 0.0))
         knee = add(f"{side}Knee", hip, (0.0, -0.42, 0.0))
-        add(f"{side}Ankle", knee, (0.0, -0.40, 0.0))
+        ankle = add(f"{side}Ankle", knee, (0.0, -0.40, 0.0))
+        add(f"{side}Toe", ankle, (0.0, -0.05, 0.12))          # its end site: <side>Toe_End
     chest = add("Chest", hips, (0.0, 0.40, 0.0))
+    add("Head", chest, (0.0, 0.20, 0.0))                       # its end site: Head_End
     for side, x in (("Left", 1), ("Right", -1)):
         shoulder = add(f"{side}Shoulder", chest, (0.17 * x, 0.05, 0.0), zxy)
         elbow = add(f"{side}Elbow", shoulder, (0.0, -0.25, 0.0), zxy)
