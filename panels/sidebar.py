@@ -59,7 +59,8 @@ class PHOTOPOSE_UL_flags(bpy.types.UIList):
 
     bl_idname = "PHOTOPOSE_UL_flags"
     _ICONS = {"flip": "ARROW_LEFTRIGHT", "inferred": "GHOST_ENABLED", "confidence": "ERROR",
-              "uncertain": "QUESTION", "swap": "MOD_MIRROR", "override": "HAND", "skipped": "CANCEL"}
+              "uncertain": "QUESTION", "swap": "MOD_MIRROR", "override": "HAND", "skipped": "CANCEL",
+              "camera": "VIEW_CAMERA"}
 
     def draw_item(self, context, layout, data, item, icon, active_data, active_property, index=0, flt_flag=0):
         row = layout.row(align=True)

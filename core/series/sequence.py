@@ -55,7 +55,7 @@ class Flag:
     """Something the user should look at on ``frame`` (a frame number)."""
 
     frame: int
-    kind: str      # "flip", "inferred", "confidence", "uncertain", "swap", "override", "skipped"
+    kind: str      # "flip", "inferred", "confidence", "uncertain", "swap", "override", "skipped", "camera"
     detail: str
 
     def __str__(self) -> str:
@@ -392,7 +392,7 @@ def _perspective(model: Model, observed: np.ndarray, ortho: Series, policy: Any,
     except ScaleError:        # some frame has no feasible depth: those frames stay orthographic
         low = np.array([_frame_s_min(model, pixels[f:f + 1], focal, centre, ortho.near[f:f + 1], aspect,
                                      soft[f:f + 1], ortho.s[f]) for f in range(count)])
-    scale = _policy(model, low, np.zeros(count, np.intp), ortho.frames, policy, window, s_overrides)
+    scale = _policy(model, low, ortho.limiting, ortho.frames, policy, window, s_overrides)
     camera, ok = perspective.solve(model, pixels, focal, centre, scale, ortho.near, aspect, strict=False, soft=soft)
     if ortho.inferred.any():   # hidden joints again, on the image perspective no longer distorts
         pixels = occlusion.through_pinhole(model, observed, pixels, camera, ortho.near, ortho.inferred, focal,
