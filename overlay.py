@@ -11,6 +11,8 @@ from .core.errors import PhotoPoseError
 
 _handle = None
 GHOST_COLOR = (1.0, 0.55, 0.1, 0.45)
+#: The last ghost drawn, ``(its single.ghost_key, its lines)``: redraws reuse it until something changes.
+_last: list = [None, []]
 
 
 def _draw() -> None:
@@ -19,7 +21,12 @@ def _draw() -> None:
     if settings is None or not settings.show_ghost:
         return
     try:
-        lines = single.ghost_lines(figure.active(scene))
+        fig = figure.active(scene)
+        key = single.ghost_key(fig)
+        if key != _last[0]:
+            _last[:] = [None, []]
+            _last[:] = [key, single.ghost_lines(fig)]
+        lines = _last[1]
     except PhotoPoseError:
         return
     if not lines:
@@ -49,3 +56,4 @@ def unregister_overlay() -> None:
     if _handle is not None:
         bpy.types.SpaceView3D.draw_handler_remove(_handle, "WINDOW")
         _handle = None
+    _last[:] = [None, []]

@@ -58,7 +58,8 @@ def lens(fig: Any) -> tuple[float | None, tuple[float, float] | None]:
 
 def scale_bounds(fig: Any) -> tuple[Model, np.ndarray, float, str]:
     """Model, marker pixels, ``s_min`` and the segment setting it.  With a lens, ``s_min`` is the
-    perspective one for the figure's near ends (the anchor joint's farthest feasible depth)."""
+    perspective one for the figure's near ends (the anchor joint's farthest feasible depth).
+    (:func:`_solve` passes it on, so the pinhole's scan for it runs once per update.)"""
     model = model_of(fig)
     pixels = read_pixels(photo_of(fig), model)
     plane = solver.image_plane(model, solver.as_points(model, pixels)[:1])
@@ -77,7 +78,7 @@ def _solve(fig: Any, with_confidence: bool = False) -> tuple[Reconstruction, flo
     s = max(fig.s, low)
     focal, principal = lens(fig)
     result = reconstruct(model, pixels, s=s, near=near_flags(fig, model), with_confidence=with_confidence,
-                         focal=focal, principal=principal)
+                         focal=focal, principal=principal, known_s_min=None if focal is None else [low])
     return result, low, limiting
 
 
@@ -243,6 +244,18 @@ def lengths_in_use(fig: Any) -> str:
     text = f"preset table of '{base.name}'"
     return text + (f", {len(edited)} edited ({', '.join(edited[:3])}{', ...' if len(edited) > 3 else ''})"
                    if edited else "")
+
+
+def ghost_key(fig: Any) -> tuple:
+    """Everything :func:`ghost_lines` reads, as a value to compare: the viewport redraws often and
+    the ghost changes only with these (through a lens each one costs two pinhole solves)."""
+    photo = fig.photo
+    markers = tuple(sorted((joint, tuple(m.location)) for joint, m in photo_io.markers(photo).items())) if photo else ()
+    return (fig.as_pointer(), fig.s, fig.segment_index, fig.model, fig.custom_model, fig.height,
+            tuple((item.near_b, item.length) for item in fig.segments), fig.lens_mode, fig.lens_35mm, fig.lens_mm,
+            fig.sensor_mm, tuple(figure.photo_lens(fig).items()), markers,
+            tuple(map(tuple, photo.matrix_world)) if photo is not None else (),
+            fig.rig.name if fig.rig is not None else "")
 
 
 def ghost_lines(fig: Any) -> list[tuple[Any, Any]]:

@@ -121,7 +121,8 @@ def scale_from_parallel(model: Model, plane: np.ndarray, segment: str) -> np.nda
 def reconstruct(model: Model, points: np.ndarray | Sequence, s: Any = "min",
                 near: Any = "auto", aspect: float = 1.0, clamp: bool = False,
                 focal: float | None = None, principal: Sequence[float] | None = None,
-                infer: bool = True, with_confidence: bool = True) -> Reconstruction:
+                infer: bool = True, with_confidence: bool = True,
+                known_s_min: Sequence[float] | None = None) -> Reconstruction:
     """Reconstruct frames of keypoints ``(F, n, 2)`` (pixels, top-left origin, v down).
 
     * ``s``: ``"min"`` (per-frame ``s_min``), a number or per-frame array,
@@ -133,6 +134,9 @@ def reconstruct(model: Model, points: np.ndarray | Sequence, s: Any = "min",
     * ``infer``: infer missing (NaN) joints; otherwise they are errors.
     * ``with_confidence``: also each chosen near end's probability (a full ranking's work;
       callers that only need the joints, such as a viewport overlay, leave it out).
+    * ``known_s_min``: with a focal length, the perspective ``s_min`` per frame of these points
+      and near ends from an earlier call (``result.s_min``): the scan for it is skipped (a
+      slider re-solving at another ``s``).
     """
     pixels = solver.as_points(model, points, allow_missing=infer)
     frames = len(pixels)
@@ -156,7 +160,7 @@ def reconstruct(model: Model, points: np.ndarray | Sequence, s: Any = "min",
 
     if focal is not None:
         return _perspective(model, pixels, plane, s, scale, near_b, auto, aspect, clamp, focal, principal,
-                            with_confidence)
+                            with_confidence, known_s_min)
     scale, low, limiting = solver.check_scale(model, plane, scale, clamp=clamp)
 
     complete = ~np.isnan(pixels).any(axis=(1, 2))
@@ -190,7 +194,8 @@ def reconstruct(model: Model, points: np.ndarray | Sequence, s: Any = "min",
 
 def _perspective(model: Model, pixels: np.ndarray, plane: np.ndarray, s: Any, scale: Any,
                  near_b: np.ndarray, auto: bool, aspect: float, clamp: bool, focal: float,
-                 principal: Sequence[float] | None, with_confidence: bool) -> Reconstruction:
+                 principal: Sequence[float] | None, with_confidence: bool,
+                 known_s_min: Sequence[float] | None = None) -> Reconstruction:
     """The perspective branch of :func:`reconstruct`: ``s`` is ``focal / anchor depth`` and
     is checked against the perspective ``s_min``, not the orthographic one."""
     frames = len(pixels)
@@ -211,7 +216,13 @@ def _perspective(model: Model, pixels: np.ndarray, plane: np.ndarray, s: Any, sc
     scores = None
     if auto:  # rank in the orthographic approximation, at its s_min
         near_b, scores = ranking.best_per_frame(model, plane, ortho_low)
-    low = perspective.s_min(model, pixels, focal, centre, near_b, aspect, soft=soft)
+    known = None if known_s_min is None else solver.as_scale(known_s_min, frames)
+
+    def pinhole_s_min() -> np.ndarray:
+        return known if known is not None else perspective.s_min(model, pixels, focal, centre, near_b, aspect,
+                                                                 soft=soft)
+
+    low = pinhole_s_min()
     scale = low if isinstance(s, str) and s == "min" else solver.as_scale(scale, frames)
     if clamp:
         feasible = perspective.solve(model, pixels, focal, centre, scale, near_b, aspect, strict=False, soft=soft)[1]
@@ -219,7 +230,7 @@ def _perspective(model: Model, pixels: np.ndarray, plane: np.ndarray, s: Any, sc
     if inferred.any():      # hidden joints again, on the image perspective no longer distorts
         camera, _ = perspective.solve(model, pixels, focal, centre, scale, near_b, aspect, strict=False, soft=soft)
         pixels = occlusion.through_pinhole(model, observed, pixels, camera, near_b, inferred, focal, centre, aspect)
-        low = perspective.s_min(model, pixels, focal, centre, near_b, aspect, soft=soft)
+        low = pinhole_s_min()
         scale = low if isinstance(s, str) and s == "min" else scale
     camera, _ = perspective.solve(model, pixels, focal, centre, scale, near_b, aspect, soft=soft)
     joints = perspective.camera_to_model(model, camera)
