@@ -1,13 +1,15 @@
 """``python3 -m bench``: the benchmarks and evaluations (print; never assert).
 
-Sub-commands: ``perf`` (was ``python3 -m core bench``), ``table1``, ``nearends``, ``seriesbench``,
-``priorbench``, ``train-prior``.
+Sub-commands: ``perf`` (was ``python3 -m core bench``), ``table1``, and those of :data:`PASSTHROUGH`
+(``nearends``, ``seriesbench``, ``priorbench``, ``train-prior``, ``fit-presets``, ``tune-proportions``,
+``phone``), whose options their own modules parse.
 Bad input prints one message on stderr and exits with status 2.
 """
 
 from __future__ import annotations
 
 import argparse
+import importlib
 import sys
 from typing import Sequence
 
@@ -32,6 +34,22 @@ def _perf(args: argparse.Namespace) -> str:
     return perf.bench_import(args.files) if args.import_ else perf.run(args.frames)
 
 
+#: Sub-commands whose options belong to their own modules: name -> (module, help).
+PASSTHROUGH = {
+    "nearends": ("nearends", "near-end ranking accuracy on a BVH motion capture clip (--bvh FILE; see --help)"),
+    "priorbench": ("priorbench",
+                   "the learned near-end prior, leaving whole subjects out (--corpus FILE; see --help)"),
+    "train-prior": ("train_prior",
+                    "fit the learned near-end prior to a motion-capture corpus (--corpus FILE; see --help)"),
+    "seriesbench": ("seriesbench", "a BVH clip filmed by fixed cameras: near ends over a series vs frame by frame"),
+    "fit-presets": ("fit_presets",
+                    "fit the human presets' girdles and spine to joint centres (--corpus FILE; see --help)"),
+    "tune-proportions": ("tune_proportions",
+                         "choose the proportions estimator's settings on the corpus (--corpus FILE)"),
+    "phone": ("phone", "a BVH subject filmed by a phone: perspective and estimated proportions (--bvh FILE)"),
+}
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = Parser(prog="python3 -m bench", description=__doc__.split("\n")[0])
     sub = parser.add_subparsers(dest="command", required=True, parser_class=Parser)
@@ -45,47 +63,17 @@ def build_parser() -> argparse.ArgumentParser:
                       help="time keypoints.load on --files OpenPose JSON files instead")
     perf.add_argument("--files", type=int, default=10_000, help="how many files --import writes and loads")
     perf.set_defaults(run=_perf)
-    sub.add_parser("nearends", add_help=False,
-                   help="near-end ranking accuracy on a BVH motion capture clip (--bvh FILE; see --help)")
-    sub.add_parser("priorbench", add_help=False,
-                   help="the learned near-end prior, leaving whole subjects out (--corpus FILE; see --help)")
-    sub.add_parser("train-prior", add_help=False,
-                   help="fit the learned near-end prior to a motion-capture corpus (--corpus FILE; see --help)")
-    sub.add_parser("seriesbench", add_help=False,
-                   help="a BVH clip filmed by fixed cameras: near ends over a series vs frame by frame")
-    sub.add_parser("fit-presets", add_help=False,
-                   help="fit the human presets' girdles and spine to joint centres (--corpus FILE; see --help)")
-    sub.add_parser("tune-proportions", add_help=False,
-                   help="choose the proportions estimator's settings on the corpus (--corpus FILE)")
-    sub.add_parser("phone", add_help=False,
-                   help="a BVH subject filmed by a phone: perspective and estimated proportions (--bvh FILE)")
+    for name, (_, help_text) in PASSTHROUGH.items():
+        sub.add_parser(name, add_help=False, help=help_text)
     return parser
 
 
 def main(argv: Sequence[str] | None = None) -> int:
     argv = list(sys.argv[1:] if argv is None else argv)
     try:
-        if argv[:1] == ["nearends"]:  # their options belong to their modules
-            from .nearends import main as bench_main
-            return bench_main(argv[1:])
-        if argv[:1] == ["priorbench"]:
-            from .priorbench import main as bench_main
-            return bench_main(argv[1:])
-        if argv[:1] == ["train-prior"]:
-            from .train_prior import main as train_main
-            return train_main(argv[1:])
-        if argv[:1] == ["fit-presets"]:
-            from .fit_presets import main as fit_main
-            return fit_main(argv[1:])
-        if argv[:1] == ["tune-proportions"]:
-            from .tune_proportions import main as tune_main
-            return tune_main(argv[1:])
-        if argv[:1] == ["phone"]:
-            from .phone import main as bench_main
-            return bench_main(argv[1:])
-        if argv[:1] == ["seriesbench"]:
-            from .seriesbench import main as bench_main
-            return bench_main(argv[1:])
+        if argv[:1] and argv[0] in PASSTHROUGH:   # their options belong to their modules
+            module = importlib.import_module(f".{PASSTHROUGH[argv[0]][0]}", __package__)
+            return module.main(argv[1:])
         args = build_parser().parse_args(argv)
         print(args.run(args))
     except UsageError as exc:
