@@ -105,8 +105,7 @@ metarig = bpy.context.active_object
 blend = os.path.join(work, "clip.blend")
 model = core_model.load_model("body25")
 # the subject's own lengths (mean 3D length over the clip, in the preset's units of H / 100)
-stature = height
-own = model.with_lengths({seg.name: float(np.linalg.norm(camera[seg.b] - camera[seg.a], axis=-1).mean() / stature
+own = model.with_lengths({seg.name: float(np.linalg.norm(camera[seg.b] - camera[seg.a], axis=-1).mean() / height
                                           * model.figure_height) for seg in model.tree})
 own_path = os.path.join(work, "subject_131.json")
 data = own.to_dict()

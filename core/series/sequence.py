@@ -402,10 +402,8 @@ def _perspective(model: Model, observed: np.ndarray, ortho: Series, policy: Any,
         camera, ok = np.where(ok_again[:, None, None], again, camera), ok | ok_again
     fallback = perspective.camera_frame(ortho.joints, ortho.s, focal, centre, aspect)
     camera = np.where(ok[:, None, None], camera, fallback)
-    root = model.joint_index(model.root)
-    depth = -camera[:, root, 2]
-    joints = camera.copy()
-    joints[..., 2] += depth[:, None]
+    depth = -camera[:, model.joint_index(model.root), 2]
+    joints = perspective.camera_to_model(model, camera)
     scale = np.where(ok, scale, ortho.s)
     flags = list(ortho.flags) + [Flag(int(ortho.frames[f]), "camera", "no depth lets every segment reach its "
                                       "joint's viewing ray with these near ends: solved in scaled orthography")

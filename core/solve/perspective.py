@@ -82,7 +82,8 @@ def rays(pixels: np.ndarray, focal: float, principal: np.ndarray, aspect: float 
     return out
 
 
-def _check(focal: float, principal) -> tuple[float, np.ndarray]:
+def check_camera(focal: float, principal) -> tuple[float, np.ndarray]:
+    """A focal length (px, positive, finite) and a principal point (two finite numbers), checked."""
     focal = jsonio.finite_number(focal, "focal length")
     if focal <= 0:
         raise InputError(f"focal length must be a positive number of pixels, got {focal!r}")
@@ -106,7 +107,7 @@ def solve(model: Model, pixels: np.ndarray, focal: float, principal, s: np.ndarr
     that need not reach (an inferred joint's pixel is a guess): too short, they take the ray's
     closest point, as segments that do not set the scale always do.
     """
-    focal, centre = _check(focal, principal)
+    focal, centre = check_camera(focal, principal)
     s = solver.as_scale(s, len(pixels))
     plan = _plan(model)
     r = rays(pixels, focal, centre, aspect)
@@ -359,10 +360,6 @@ def default_principal(pixels: np.ndarray, image_size: tuple[int, int] | None = N
         raise InputError("no located joint to centre the camera on")
     return 0.5 * (finite.min(0) + finite.max(0))
 
-
-def check_camera(focal: float, principal) -> tuple[float, np.ndarray]:
-    """A focal length (px, positive, finite) and a principal point (two finite numbers), checked."""
-    return _check(focal, principal)
 
 
 def camera_frame(joints: np.ndarray, s: np.ndarray, focal: float, principal: np.ndarray,
