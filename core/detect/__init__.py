@@ -1,0 +1,1 @@
+"""Joint detection from pixels: BlazePose (MediaPipe Pose, full model) run in plain numpy."""
