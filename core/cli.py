@@ -1,6 +1,6 @@
 """``python3 -m core``: the core's command line.
 
-Subcommands: ``reconstruct``, ``models``, ``keypoints`` (the benchmarks are ``python3 -m bench``,
+Subcommands: ``reconstruct``, ``models``, ``keypoints``, ``detect`` (the benchmarks are ``python3 -m bench``,
 outside the extension).
 Bad input prints one message naming the problem on stderr and exits with
 status 2, printing nothing on stdout.
@@ -190,6 +190,8 @@ def build_parser() -> argparse.ArgumentParser:
     kp.add_argument("--on-error", choices=("stop", "skip"), default="stop",
                     help="stop at the first bad file (default) or skip it with a warning")
     kp.set_defaults(run=_keypoints)
+    from .detect import command as detect_command
+    detect_command.add_parser(sub)
     return parser
 
 

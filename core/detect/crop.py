@@ -66,17 +66,24 @@ def warp(image: np.ndarray, rect: Rect, size: tuple[int, int], replicate: bool) 
     x0, ax = fx >> 5, fx & (_TAB - 1)
     y0, ay = fy >> 5, fy & (_TAB - 1)
     rows, cols = image.shape[:2]
-    weights = (((_TAB - ay) * (_TAB - ax)) * _TAB, ((_TAB - ay) * ax) * _TAB,
-               (ay * (_TAB - ax)) * _TAB, (ay * ax) * _TAB)
-    total = np.zeros(x.shape + (image.shape[2],), dtype=np.int64)
-    for (dy, dx), weight in zip(((0, 0), (0, 1), (1, 0), (1, 1)), weights):
-        yy, xx = y0 + dy, x0 + dx
-        pixels = image[np.clip(yy, 0, rows - 1), np.clip(xx, 0, cols - 1)].astype(np.int64)
-        if not replicate:
-            inside = (yy >= 0) & (yy < rows) & (xx >= 0) & (xx < cols)
-            pixels *= inside[..., None]
-        total += pixels * weight[..., None]
-    return np.clip((total + (1 << (_SHIFT - 1))) >> _SHIFT, 0, 255).astype(np.uint8)
+    flat = image.reshape(rows * cols, image.shape[2])
+    total = np.zeros(x.shape + (image.shape[2],), dtype=np.int32)
+    inside_x = [(x0 + d >= 0) & (x0 + d < cols) for d in (0, 1)]
+    inside_y = [(y0 + d >= 0) & (y0 + d < rows) for d in (0, 1)]
+    columns = [np.clip(x0 + d, 0, cols - 1) for d in (0, 1)]
+    lines = [np.clip(y0 + d, 0, rows - 1) * cols for d in (0, 1)]
+    fraction_x = [(_TAB - ax), ax]
+    fraction_y = [(_TAB - ay), ay]
+    for dy in (0, 1):
+        for dx in (0, 1):
+            weight = (fraction_y[dy] * fraction_x[dx] * _TAB).astype(np.int32)
+            if not replicate:
+                weight *= inside_y[dy] & inside_x[dx]
+            pixels = flat[lines[dy] + columns[dx]]
+            total += pixels * weight[..., None]
+    total += 1 << (_SHIFT - 1)
+    total >>= _SHIFT
+    return total.astype(np.uint8)
 
 
 def letterbox(rect: Rect, size: tuple[int, int]) -> tuple[Rect, tuple[float, float]]:

@@ -34,7 +34,8 @@ def _activate(x: Tensor, code: int) -> Tensor:
     if code == 1:
         return np.maximum(x, 0.0, out=x)
     if code == 3:
-        return np.clip(x, 0.0, 6.0, out=x)
+        np.maximum(x, 0.0, out=x)
+        return np.minimum(x, 6.0, out=x)
     raise NetworkError(f"fused activation {code} is not supported")
 
 
@@ -50,9 +51,17 @@ def _padded(x: Tensor, kernel: tuple[int, int], stride: tuple[int, int], padding
         return x
     top, bottom = _same_pads(x.shape[0], kernel[0], stride[0])
     left, right = _same_pads(x.shape[1], kernel[1], stride[1])
+    return _pad(x, top, bottom, left, right)
+
+
+def _pad(x: Tensor, top: int, bottom: int, left: int, right: int) -> Tensor:
+    """``x`` (H, W, C) with zero rows and columns around it (``np.pad`` is several times slower)."""
     if top == bottom == left == right == 0:
         return x
-    return np.pad(x, ((top, bottom), (left, right), (0, 0)))
+    rows, cols, channels = x.shape
+    out = np.zeros((rows + top + bottom, cols + left + right, channels), dtype=x.dtype)
+    out[top:top + rows, left:left + cols] = x
+    return out
 
 
 def _out_size(size: int, kernel: int, stride: int) -> int:
@@ -81,20 +90,20 @@ def conv2d(x: Tensor, weights: Tensor, bias: Tensor, stride: tuple[int, int], pa
 
 def depthwise(x: Tensor, weights: Tensor, bias: Tensor, stride: tuple[int, int], padding: str,
               activation: int) -> Tensor:
-    """TFLite DEPTHWISE_CONV_2D with depth multiplier 1: ``weights`` (1, KH, KW, C)."""
+    """TFLite DEPTHWISE_CONV_2D with depth multiplier 1: ``weights`` (1, KH, KW, C).
+
+    One ``einsum`` over a strided view of every kernel window: numpy's summation loop runs over the
+    contiguous channel axis, several times faster than a sum of shifted whole-map products.
+    """
     _, kh, kw, channels = weights.shape
     x = _padded(x, (kh, kw), stride, padding)
     rows = _out_size(x.shape[0], kh, stride[0])
     cols = _out_size(x.shape[1], kw, stride[1])
-    out = np.empty((rows, cols, channels), dtype=np.float32)
-    out[...] = bias
-    scratch = np.empty_like(out)
-    sr, sc = stride
-    for i in range(kh):
-        for j in range(kw):
-            window = x[i:i + (rows - 1) * sr + 1:sr, j:j + (cols - 1) * sc + 1:sc]
-            np.multiply(window, weights[0, i, j], out=scratch)
-            out += scratch
+    s0, s1, s2 = x.strides
+    windows = np.lib.stride_tricks.as_strided(
+        x, (rows, cols, kh, kw, channels), (s0 * stride[0], s1 * stride[1], s0, s1, s2), writeable=False)
+    out = np.einsum("hwijc,ijc->hwc", windows, weights[0])
+    out += bias
     return _activate(out, activation)
 
 
@@ -173,8 +182,10 @@ def _step(op: dict, constants: dict[int, Tensor], name: str) -> Step:
         other, activation = inputs[1], opt["activation"]
         return lambda v: v.__setitem__(out, _activate(v[source] + v[other], activation))
     if kind == "PAD":
-        pads = tuple(tuple(p) for p in opt["paddings"][1:])
-        return lambda v: v.__setitem__(out, np.pad(v[source], pads))
+        (_, _), (top, bottom), (left, right), channel_pads = opt["paddings"]
+        if any(channel_pads):
+            raise NetworkError(f"{name}: PAD of the channel axis is not supported")
+        return lambda v: v.__setitem__(out, _pad(v[source], top, bottom, left, right))
     if kind == "MAX_POOL_2D":
         size, stride, padding = tuple(opt["size"]), tuple(opt["stride"]), opt["padding"]
         return lambda v: v.__setitem__(out, max_pool(v[source], size, stride, padding))

@@ -24,7 +24,7 @@ import numpy as np
 from ..errors import InputError
 from ..model import Model
 from . import people
-from .layouts import Layout, map_indices
+from .layouts import Layout, map_indices, with_derived
 from .raw import Notes, RawFrame
 from .container import KeypointSeries
 
@@ -80,7 +80,8 @@ def _dropped_keypoints(layout: Layout, model: Model, index: np.ndarray, raw: np.
     """One warning naming the layout keypoints that carry points but have no joint in the model."""
     used = set(index[index >= 0].tolist())
     carried = ~np.isnan(raw[..., 0]).all(axis=0)
-    dropped = [name for k, name in enumerate(layout.keypoints) if k not in used and carried[k]]
+    dropped = [name for k, name in enumerate(layout.keypoints) if k not in used and carried[k]
+               and not any(name in parts for parts in (layout.derived or {}).values())]
     if dropped:
         notes.add("dropped keypoints", f"{layout.title} keypoint(s) {', '.join(dropped)} have no joint "
                                        f"in model '{model.name}'; dropped")
@@ -158,6 +159,7 @@ def build(frames: list[RawFrame], layout: Layout, model: Model, *, zeros_missing
     if not kept:
         raise InputError(f"{what}: nobody detected in any frame")
     raw = people.finish(np.array(rows, dtype=float).reshape(len(rows), len(layout.keypoints), 3), zeros_missing)
+    raw = with_derived(layout, raw)
     _dropped_keypoints(layout, model, index, raw, notes)
     return finalize(model, [f.frame for f in kept], [f.source for f in kept], [f.where for f in kept],
                     _map(raw, index), size, fmt, notes, min_confidence, what)

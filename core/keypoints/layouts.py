@@ -2,8 +2,11 @@
 
 A layout file names a detector's keypoints in its order, the format that
 writes them, the native preset, and per target preset a map
-``{model joint: layout keypoint}``.  Mapping is data: to support another
-model, add a map to the layout's file.
+``{model joint: layout keypoint}``.  Optional ``derived`` keypoints are the
+midpoints of others (``{"neck": ["left_shoulder", "right_shoulder"]}``; their
+confidence is the lowest of theirs) and may be named by the maps like any
+keypoint.  Mapping is data: to support another model, add a map to the
+layout's file.
 """
 
 from __future__ import annotations
@@ -33,6 +36,23 @@ class Layout:
     native: str
     keypoints: tuple[str, ...]
     maps: Mapping[str, Mapping[str, str]]
+    derived: Mapping[str, tuple[str, ...]] = None  # type: ignore[assignment]
+
+    @property
+    def columns(self) -> tuple[str, ...]:
+        """The keypoints then the derived ones: the columns :func:`with_derived` gives."""
+        return self.keypoints + tuple(self.derived or ())
+
+
+def with_derived(layout: Layout, raw: np.ndarray) -> np.ndarray:
+    """``(F, K, 3)`` keypoints with the layout's derived midpoints appended as columns (NaN if any part is)."""
+    if not layout.derived:
+        return raw
+    where = {k: i for i, k in enumerate(layout.keypoints)}
+    extra = [np.concatenate([raw[:, [where[p] for p in parts], :2].mean(axis=1),
+                             raw[:, [where[p] for p in parts], 2].min(axis=1)[:, None]], axis=1)
+             for parts in layout.derived.values()]
+    return np.concatenate([raw, np.stack(extra, axis=1)], axis=1)
 
 
 def _parse(data: Any, source: str) -> Layout:
@@ -42,6 +62,12 @@ def _parse(data: Any, source: str) -> Layout:
     if not isinstance(keypoints, list) or not all(isinstance(k, str) for k in keypoints) \
             or len(set(keypoints)) != len(keypoints) or not keypoints:
         raise InputError(f"{source}: 'keypoints' must be a list of distinct names")
+    derived = data.get("derived", {})
+    if not isinstance(derived, dict) or not all(
+            isinstance(parts, list) and len(parts) >= 2 and all(p in keypoints for p in parts)
+            and name not in keypoints for name, parts in derived.items()):
+        raise InputError(f"{source}: 'derived' must map new names to lists of two or more of its keypoints")
+    columns = list(keypoints) + list(derived)
     maps = data.get("maps")
     if not isinstance(maps, dict):
         raise InputError(f"{source}: 'maps' must be an object {{preset: {{joint: keypoint}}}}")
@@ -49,13 +75,13 @@ def _parse(data: Any, source: str) -> Layout:
         if not isinstance(joint_map, dict):
             raise InputError(f"{source}: map '{target}' must be an object {{joint: keypoint}}")
         for joint, keypoint in joint_map.items():
-            if keypoint not in keypoints:
+            if keypoint not in columns:
                 raise InputError(f"{source}: map '{target}': joint '{joint}' names unknown keypoint {keypoint!r}")
     for key in ("name", "title", "format", "native"):
         if not isinstance(data.get(key), str):
             raise InputError(f"{source}: '{key}' must be a string")
     return Layout(data["name"], data["title"], data["format"], data["native"], tuple(keypoints),
-                  {t: dict(m) for t, m in maps.items()})
+                  {t: dict(m) for t, m in maps.items()}, {n: tuple(p) for n, p in derived.items()})
 
 
 @lru_cache(maxsize=None)
@@ -118,5 +144,5 @@ def joint_map(layout: Layout, model: Model) -> dict[str, str]:
 def map_indices(layout: Layout, model: Model) -> np.ndarray:
     """Per observed joint of ``model``, the layout keypoint index it takes, -1 for none."""
     mapping = joint_map(layout, model)
-    where = {k: i for i, k in enumerate(layout.keypoints)}
+    where = {k: i for i, k in enumerate(layout.columns)}
     return np.array([where[mapping[j]] if j in mapping else -1 for j in model.observed], dtype=np.intp)

@@ -1,0 +1,53 @@
+"""Detected poses as keypoints: the MediaPipe JSON the importers read back, and a model's joints.
+
+:func:`document` writes the documented detector output (``python3 -m core detect --out``): a
+MediaPipe Pose JSON file, ``{"frames": [{"frame", "image", "image_width", "image_height",
+"pose_landmarks": [[33 × {"x", "y", "z", "visibility", "presence"}]], "box", "score"}], ...}``,
+``x``/``y`` normalised to the image as MediaPipe writes them; a frame where nobody was found has
+an empty ``pose_landmarks`` list. :func:`joints` maps one pose onto any human preset through the
+``mediapipe_pose33`` layout (its maps and derived midpoints), as every imported file is mapped.
+"""
+
+from __future__ import annotations
+
+import os
+from typing import Sequence
+
+import numpy as np
+
+from ..model import Model
+from ..keypoints.layouts import joint_map, layout, with_derived
+from .blazepose import Pose
+
+LAYOUT = "mediapipe_pose33"
+DETECTOR = "BlazePose full (MediaPipe 0.10.21 weights) run in numpy by Photo Pose"
+
+
+def landmarks(pose: Pose, size: tuple[int, int]) -> list[dict]:
+    width, height = size
+    return [{"x": float(p[0] / width), "y": float(p[1] / height), "z": float(z / width),
+             "visibility": float(v), "presence": float(q)}
+            for p, z, v, q in zip(pose.points, pose.depth, pose.visibility, pose.presence)]
+
+
+def frame_entry(frame: int, image: str, size: tuple[int, int], pose: Pose | None) -> dict:
+    entry: dict = {"frame": int(frame), "image": os.path.basename(image),
+                   "image_width": int(size[0]), "image_height": int(size[1]),
+                   "pose_landmarks": [] if pose is None else [landmarks(pose, size)]}
+    if pose is not None:
+        entry["box"] = [round(float(v), 3) for v in pose.box]
+        entry["score"] = round(pose.score, 6)
+    return entry
+
+
+def document(entries: Sequence[dict]) -> dict:
+    return {"detector": DETECTOR, "layout": LAYOUT, "frames": list(entries)}
+
+
+def joints(pose: Pose, model: Model) -> dict[str, tuple[float, float, float]]:
+    """``{joint: (u, v, confidence)}`` of ``model``'s observed joints the detector gives (pixels)."""
+    grid = layout(LAYOUT)
+    raw = np.concatenate([pose.points, pose.visibility[:, None]], axis=1)[None]
+    columns = dict(zip(grid.columns, with_derived(grid, raw)[0]))
+    return {j: (float(columns[k][0]), float(columns[k][1]), float(columns[k][2]))
+            for j, k in joint_map(grid, model).items() if j in model.observed}
