@@ -30,8 +30,16 @@ def _parser() -> argparse.ArgumentParser:
                            description="Turn a series of 2D keypoints (OpenPose, COCO, MediaPipe, CSV) into a "
                            "keyed rig: near ends chosen jointly over the frames, bulk keyframes, then save "
                            "and export.  Nothing is written until every frame is solved.")
-    batch.add_argument("--keypoints", required=True, metavar="DIR|FILE",
-                       help="a keypoint file or a folder of them (OpenPose writes one JSON per frame)")
+    source = batch.add_mutually_exclusive_group(required=True)
+    source.add_argument("--keypoints", metavar="DIR|FILE",
+                        help="a keypoint file or a folder of them (OpenPose writes one JSON per frame)")
+    source.add_argument("--photos", metavar="DIR|MOVIE",
+                        help="a folder of photos (name order) or a movie: the built-in detector (BlazePose, "
+                        "offline) tracks one person through them; keypoints in MediaPipe's layout")
+    batch.add_argument("--box", default=None, metavar="X0,Y0,X1,Y1",
+                       help="with --photos: the person to detect is inside this box (pixels, top-left origin)")
+    batch.add_argument("--no-smooth-2d", action="store_true",
+                       help="with --photos: keep the detected 2D joints unsmoothed over time")
     batch.add_argument("--format", default="auto", choices=["auto", "openpose", "coco", "mediapipe", "csv"],
                        help="keypoint format (default: detected from the files)")
     batch.add_argument("--model", default=None,
@@ -141,8 +149,24 @@ def batch(args: argparse.Namespace, progress: Callable[[str, int, int], None]) -
         model = core_model.load_model(args.model)
     if args.map is not None and rig is None:
         raise InputError("--map needs --rig ARMATURE: the armature the map drives")
-    loaded = keypoints.load(args.keypoints, args.format, model=model, min_confidence=args.min_confidence or None,
-                            person=person, on_error=args.on_error)
+    if args.photos is not None:
+        from .bridge import detection
+        from .core.detect.command import parse_box
+
+        box = parse_box(args.box)
+        fps = float(args.fps or scene.render.fps)
+        loaded, runs = detection.detect_files(args.photos, model or core_model.load_model("mediapipe_pose"), box,
+                                              fps, args.min_confidence or None, not args.no_smooth_2d, progress)
+        detected_note = f"detected: {len(loaded)} frames with a person, person detector run {runs}x"
+        if args.photo is None and os.path.isdir(args.photos):  # the first photo: its size and EXIF lens
+            from .core.detect.images import photos_in
+            args.photo = photos_in(args.photos)[0]
+    else:
+        if args.box is not None:
+            raise InputError("--box picks the person for the detector: use it with --photos")
+        loaded = keypoints.load(args.keypoints, args.format, model=model,
+                                min_confidence=args.min_confidence or None, person=person, on_error=args.on_error)
+        detected_note = None
     model = loaded.model
     bone_map = None
     height = args.height
@@ -184,7 +208,7 @@ def batch(args: argparse.Namespace, progress: Callable[[str, int, int], None]) -
             "skipped": [str(f) for f in result.skipped],
             "warnings": list(loaded.warnings) + map_warnings + rig_warnings, "seconds": time.perf_counter() - start, "written": written,
             "format": loaded.format, "at_rest": _at_rest(rig, model, bone_map),
-            "camera": lens_note, "lengths": lengths_note}
+            "camera": lens_note, "lengths": lengths_note, "detected": detected_note}
 
 
 def _camera(args: argparse.Namespace, keypoint_size: tuple[int, int] | None
@@ -303,6 +327,8 @@ def main(argv: Sequence[str] | None = None, progress: Callable[[str, int, int], 
           f"{report['inferred_frames']} frames; {report['flagged_frames']} frames flagged "
           f"({report['uncertain_frames']} with near ends to check); "
           f"{len(report['skipped'])} skipped; {report['seconds']:.2f} s")
+    if report["detected"]:
+        print(f"photo_pose: {report['detected']}")
     print(f"photo_pose: {report['camera']}")
     print(f"photo_pose: {report['lengths']}")
     for path in report["written"]:

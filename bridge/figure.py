@@ -18,6 +18,8 @@ key                    what it holds
 ``estimated_lengths``  the subject's proportions estimated from the series
 ``photo_lens``         the lens the photo's EXIF gives (``{"focal_35mm": …}`` or ``{"focal_mm": …,
                        "sensor_mm": …}``; empty: none), and ``photo_lens_note`` what reading it said
+``detect_box``         the box (pixels x0, y0, x1, y1) the user drew to pick the person to detect
+``person_box``         the last detected person's box and its score ``(x0, y0, x1, y1, score)``
 ``series_frames``      the keypoint series' frame numbers ``(F,)``
 ``series_pixels``      its pixels, ``(F, n_observed, 2)`` flattened, NaN for missing
 ``series_confidence``  its confidences ``(F, n_observed)`` flattened
@@ -52,6 +54,8 @@ RIG_WARNINGS = "rig_warnings"
 ESTIMATED_LENGTHS = "estimated_lengths"
 PHOTO_LENS = "photo_lens"
 PHOTO_LENS_NOTE = "photo_lens_note"
+DETECT_BOX = "detect_box"
+PERSON_BOX = "person_box"
 SERIES_FRAMES = "series_frames"
 SERIES_PIXELS = "series_pixels"
 SERIES_CONFIDENCE = "series_confidence"
@@ -130,6 +134,32 @@ def set_photo_lens(fig: Any, lens: dict[str, float], note: str) -> None:
 
 def photo_lens_note(fig: Any) -> str:
     return str(fig.get(PHOTO_LENS_NOTE, ""))
+
+
+def detect_box(fig: Any) -> tuple[float, float, float, float] | None:
+    """The box the user drew around the person to detect (pixels), or None."""
+    found = fig.get(DETECT_BOX)
+    return tuple(float(v) for v in found) if found is not None and len(found) == 4 else None
+
+
+def set_detect_box(fig: Any, box: tuple[float, float, float, float] | None) -> None:
+    if box is None:
+        fig.pop(DETECT_BOX, None)
+    else:
+        fig[DETECT_BOX] = [float(v) for v in box]
+
+
+def person_box(fig: Any) -> tuple[float, ...] | None:
+    """The last detected person's box and score ``(x0, y0, x1, y1, score)``, or None."""
+    found = fig.get(PERSON_BOX)
+    return tuple(float(v) for v in found) if found is not None and len(found) == 5 else None
+
+
+def set_person_box(fig: Any, box: tuple[float, ...] | None) -> None:
+    if box is None:
+        fig.pop(PERSON_BOX, None)
+    else:
+        fig[PERSON_BOX] = [float(v) for v in box]
 
 
 def near_confidence(fig: Any) -> dict[str, float]:

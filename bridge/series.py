@@ -19,7 +19,7 @@ import numpy as np
 from ..core.errors import InputError, PhotoPoseError
 from ..core.keypoints import KeypointSeries
 from ..core.model import Model
-from . import figure
+from . import figure, single
 from . import photo as photo_io
 from .figure import SERIES_CONFIDENCE as CONFIDENCE
 from .figure import SERIES_FRAMES as FRAMES
@@ -27,6 +27,39 @@ from .figure import SERIES_PIXELS as PIXELS
 
 
 # ------------------------------------------------------------------ stored keypoints
+def install(context: bpy.types.Context, fig: Any, photo: bpy.types.Object, model: Model,
+            loaded: KeypointSeries, frame_start: int, frame_step: int) -> None:
+    """Make ``loaded`` the figure's keypoint series: every check first, then the scene changes.
+
+    Imported files and detected joints both come here: the series is stored, old flags and the last
+    solve are forgotten, the scene's frame range follows the series and the markers show its first frame.
+    """
+    width, height = photo_io.image_size(photo)
+    if loaded.image_size is not None and tuple(loaded.image_size) != (width, height):
+        raise InputError(f"the keypoints are for {loaded.image_size[0]} x {loaded.image_size[1]} px images, "
+                         f"the photo is {width} x {height} px")
+    if photo.data.source == "MOVIE" and int(loaded.frames[-1]) >= photo.data.frame_duration:
+        raise InputError(f"keypoint frame {int(loaded.frames[-1])} ({loaded.sources[-1]}) is past the end of "
+                         f"the movie '{photo.data.name}' ({photo.data.frame_duration} frames, numbered from 0)")
+    photos = len(fig.photos)
+    if photos and photos != len(loaded):
+        raise InputError(f"the figure's photo series has {photos} photos but the keypoints have {len(loaded)} "
+                         f"frames ({loaded.sources[0]} ... {loaded.sources[-1]}); import matching files")
+    for f, number in enumerate(loaded.frames):
+        single.check_on_photo(photo, model, loaded.points[f], f"frame {int(number)} ({loaded.sources[f]}): point")
+    # Only now change the scene.
+    store(fig, loaded, frame_start, frame_step)
+    fig.flags.clear()
+    figure.forget_solved(fig)
+    figure.sync_segments(fig)
+    scene = context.scene
+    scene.frame_start = frame_start
+    scene.frame_end = int(scene_frames(fig, loaded.frames)[-1])
+    scene.frame_current = frame_start
+    place_markers(context, fig, model)
+    single.set_scale(fig)
+
+
 def store(fig: Any, keypoints: KeypointSeries, start: int, step: int) -> None:
     """Keep ``keypoints`` on the figure (replacing an earlier series) and map them to scene frames."""
     if step < 1:

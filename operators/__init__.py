@@ -1,6 +1,7 @@
 # SPDX-License-Identifier: GPL-3.0-or-later
 """Operators (``PHOTOPOSE_OT_*`` <-> ``bpy.ops.photo_pose.*``): thin, they call ``bridge``."""
 
-from . import bonemap, photo, place, pose, series
+from . import bonemap, detect, photo, place, pose, series
 
-classes = photo.classes + place.classes + pose.classes + series.classes + bonemap.classes
+classes = (photo.classes + place.classes + detect.classes + pose.classes + series.classes
+           + bonemap.classes)

@@ -171,30 +171,8 @@ class PHOTOPOSE_OT_import_keypoints(NeedsFigure, bpy.types.Operator, ImportHelpe
         person = self.person_index if self.person == "index" else self.person
         loaded = keypoints.load(path, self.format, model=model, min_confidence=self.min_confidence or None,
                                 person=person, on_error=self.on_error)
-        width, height = photo_io.image_size(photo)
-        if loaded.image_size is not None and tuple(loaded.image_size) != (width, height):
-            raise InputError(f"the keypoints are for {loaded.image_size[0]} x {loaded.image_size[1]} px images, "
-                             f"the photo is {width} x {height} px")
-        if photo.data.source == "MOVIE" and int(loaded.frames[-1]) >= photo.data.frame_duration:
-            raise InputError(f"keypoint frame {int(loaded.frames[-1])} ({loaded.sources[-1]}) is past the end of "
-                             f"the movie '{photo.data.name}' ({photo.data.frame_duration} frames, numbered from 0)")
-        photos = len(fig.photos)
-        if photos and photos != len(loaded):
-            raise InputError(f"the figure's photo series has {photos} photos but the keypoints have {len(loaded)} "
-                             f"frames ({loaded.sources[0]} ... {loaded.sources[-1]}); import matching files")
-        for f, number in enumerate(loaded.frames):
-            single.check_on_photo(photo, model, loaded.points[f], f"frame {int(number)} ({loaded.sources[f]}): point")
-        # Only now change the scene.
-        series.store(fig, loaded, self.frame_start, self.frame_step)
-        fig.flags.clear()
-        figure.forget_solved(fig)
-        figure.sync_segments(fig)
+        series.install(context, fig, photo, model, loaded, self.frame_start, self.frame_step)
         scene = context.scene
-        scene.frame_start = self.frame_start
-        scene.frame_end = int(series.scene_frames(fig, loaded.frames)[-1])
-        scene.frame_current = self.frame_start
-        series.place_markers(context, fig, model)
-        single.set_scale(fig)
         for warning in loaded.warnings[:3]:
             self.report({"WARNING"}, warning)
         more = f" ({len(loaded.warnings)} warnings)" if loaded.warnings else ""

@@ -139,6 +139,21 @@ class PHOTOPOSE_PT_joints(_Step, bpy.types.Panel):
 
     def draw_step(self, layout, settings, fig):
         row = layout.row(align=True)
+        row.operator("photo_pose.detect_joints", icon="SHADERFX").scope = "PHOTO"
+        several = fig.photo is not None and fig.photo.data is not None and (
+            fig.photo.data.source == "MOVIE" or len(fig.photos) > 1)
+        if several:
+            row.operator("photo_pose.detect_joints", text="Whole Series", icon="SEQUENCE").scope = "SERIES"
+        row = layout.row(align=True)
+        box = figure.detect_box(fig)
+        row.operator("photo_pose.pick_person", icon="SELECT_SET",
+                     text="Person Box Set" if box else "Pick Person").clear = False
+        if box:
+            row.operator("photo_pose.pick_person", text="", icon="X").clear = True
+        found = figure.person_box(fig)
+        if found:
+            layout.label(text=f"Detected person: score {found[4]:.2f}", icon="CHECKMARK")
+        row = layout.row(align=True)
         row.operator("photo_pose.place_joints", icon="RESTRICT_SELECT_OFF")
         row.operator("photo_pose.import_keypoints", icon="IMPORT")
         row.operator("photo_pose.import_tracks", text="", icon="TRACKER")

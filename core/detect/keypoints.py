@@ -10,6 +10,7 @@ an empty ``pose_landmarks`` list. :func:`joints` maps one pose onto any human pr
 
 from __future__ import annotations
 
+import dataclasses
 import os
 from typing import Sequence
 
@@ -51,3 +52,20 @@ def joints(pose: Pose, model: Model) -> dict[str, tuple[float, float, float]]:
     columns = dict(zip(grid.columns, with_derived(grid, raw)[0]))
     return {j: (float(columns[k][0]), float(columns[k][1]), float(columns[k][2]))
             for j, k in joint_map(grid, model).items() if j in model.observed}
+
+
+def series(doc: dict, model: Model, min_confidence: float | None = None, what: str = "the detected joints"):
+    """The detector's document as a :class:`core.keypoints.KeypointSeries` of ``model``'s joints.
+
+    The same reading, mapping and checks as importing the file written by ``python3 -m core detect``.
+    """
+    from ..keypoints import assemble, mediapipe_json
+    from ..keypoints.raw import Notes
+
+    result = mediapipe_json.read(what, doc, 0, None)
+    loaded = assemble.build(result.frames, layout(LAYOUT), model, zeros_missing=False, person="confident",
+                            min_confidence=min_confidence, image_size=None, skip=False, fmt="mediapipe",
+                            notes=Notes(), what=what)
+    # the landmarks a model has no joint for (face, hands) are expected here, not worth a warning
+    kept = tuple(w for w in loaded.warnings if not w.startswith(f"{layout(LAYOUT).title} keypoint(s)"))
+    return dataclasses.replace(loaded, warnings=kept)
