@@ -39,7 +39,7 @@ def image_pixels(image: bpy.types.Image) -> np.ndarray:
     flat = np.empty(width * height * image.channels, dtype=np.float32)
     image.pixels.foreach_get(flat)
     pixels = flat.reshape(height, width, image.channels)[::-1]
-    linear = image.is_float and image.colorspace_settings.name not in ("sRGB", "Non-Color")
+    linear = image.is_float and image.colorspace_settings.name != "Non-Color"  # float buffers are scene linear
     if linear:
         rgb = pixels[:, :, :3] if image.channels >= 3 else pixels[:, :, :1]
         pixels = core_images.linear_to_srgb(rgb)

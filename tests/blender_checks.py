@@ -323,3 +323,106 @@ def check_camera(r: dict) -> None:
                        ("batch_both", "argument --lens: not allowed with argument --focal")):
         code, text = r[key]
         assert code == 2 and words in text and "Traceback" not in text, (key, text)
+
+
+def detect_inputs(folder) -> dict:
+    """The photos ``tests/blender/e2e_detect.py`` reads, by path: real photos from the test venv's packages
+    (never copied into the repository), the repository's renders, and broken ones made here."""
+    import os
+
+    import matplotlib
+    import skimage
+    from PIL import Image
+
+    hopper = os.path.join(os.path.dirname(matplotlib.__file__), "mpl-data", "sample_data", "grace_hopper.jpg")
+    Image.new("RGB", (12, 12), (200, 100, 50)).save(os.path.join(folder, "tiny.png"))
+    data = open(hopper, "rb").read()
+    open(os.path.join(folder, "truncated.jpg"), "wb").write(data[: len(data) // 3])
+    Image.open(hopper).convert("CMYK").save(os.path.join(folder, "cmyk.jpg"))
+    root = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+    return {"hopper": hopper, "camera": os.path.join(os.path.dirname(skimage.__file__), "data", "camera.png"),
+            "nobody": os.path.join(root, "samples", "taylor_pose.png"),
+            "tiny": os.path.join(folder, "tiny.png"), "truncated": os.path.join(folder, "truncated.jpg"),
+            "cmyk": os.path.join(folder, "cmyk.jpg"),
+            "walk": [os.path.join(root, "samples", "walk", f"walk_{i:012d}.png") for i in range(12)]}
+
+
+def _landmarks(entry: dict) -> dict[str, np.ndarray]:
+    names = core.keypoints.layouts.layout("mediapipe_pose33").keypoints
+    return {n: np.array(p[:2]) for n, p in zip(names, entry["landmarks"])}
+
+
+def _distances(markers: dict, reference: dict) -> np.ndarray:
+    return np.array([np.hypot(*(np.array(p) - reference[j])) for j, p in markers.items()])
+
+
+def check_detect(r: dict, fixture: dict) -> None:
+    """tests/blender/e2e_detect.py: Detect Joints against the real MediaPipe's landmarks, refusals, series, movie, batch."""
+    import core.keypoints.layouts  # noqa: F401
+
+    assert r["install"] == ["FINISHED"]
+    photos = {e["path"].split("/")[-1]: e for e in fixture["photos"]}
+    # a JPEG decoded by Blender: the markers where MediaPipe put the landmarks (Blender and Pillow decode alike)
+    assert r["hopper_detect"] == [["FINISHED"], ""]
+    hopper = _landmarks(photos["grace_hopper.jpg"])
+    assert len(r["hopper_markers"]) >= 7          # head and shoulders; the rest is out of the photo (hidden)
+    assert _distances(r["hopper_markers"], hopper).max() < 0.5
+    box = photos["grace_hopper.jpg"]["detection"]["box"]
+    assert np.allclose(r["hopper_box"][:4], box, atol=0.5) and r["hopper_box"][4] > 0.5
+    assert r["detect_undo_flag"]
+    # refused: the scene is exactly as it was, and the message says why
+    assert r["box_small"][0] == ["ERROR"] and "too small" in r["box_small"][1] and r["box_small_unchanged"]
+    assert r["box_far"] == [["FINISHED"], ""]
+    assert r["detect_in_far_box"][0] == ["ERROR"] and "inside the person box" in r["detect_in_far_box"][1]
+    assert r["detect_in_far_box_unchanged"]
+    assert r["box_around"] == [["FINISHED"], ""] and r["detect_in_box"] == [["FINISHED"], ""]
+    assert _distances(r["box_markers"], hopper).mean() < 15      # the same person, from a box-cropped detection
+    assert r["box_clear"] == [["FINISHED"], ""] and r["box_after_clear"] is None
+    for key, words in (("nobody", "no person found in 'taylor_pose.png'"), ("tiny", "too small to find a person"),
+                       ("truncated", "no person found")):
+        assert r[f"{key}_add"] == [["FINISHED"], ""], key
+        assert r[f"{key}_detect"][0] == ["ERROR"] and words in r[f"{key}_detect"][1], (key, r[f"{key}_detect"])
+        assert r[f"{key}_unchanged"], key
+    # a CMYK JPEG (Blender converts it) still finds her, some pixels off the RGB original
+    assert r["cmyk_detect"] == [["FINISHED"], ""]
+    assert _distances(r["cmyk_markers"], hopper).mean() < 12     # (measured 5.6 px: CMYK shifts the colours)
+    # a grey PNG: the cameraman, where MediaPipe found him
+    assert r["grey_detect"] == [["FINISHED"], ""]
+    assert np.median(_distances(r["grey_markers"], _landmarks(photos["camera.png"]))) < 0.5
+    # alpha is dropped; a 16-bit PNG (Blender's linear float pixels) gives the 8-bit result
+    assert not r["rgb8_float"] and not r["rgba8_float"] and r["rgb16_float"]
+    walk3 = _landmarks(photos["walk_000000000003.png"])
+    assert _distances(r["rgb8_markers"], walk3).max() < 0.5
+    assert r["rgba8_markers"] == r["rgb8_markers"]
+    assert _distances(r["rgb16_markers"], {j: np.array(p) for j, p in r["rgb8_markers"].items()}).max() < 0.5
+    # a photo series, tracked: MediaPipe's own video mode, frame by frame
+    assert r["series_detect"] == [["FINISHED"], ""] and r["series_frames"] == list(range(12))
+    pixels = np.array(r["series_pixels"])
+    for f, entry in enumerate(fixture["video"]):
+        reference = _landmarks(entry)
+        seen = {j: pixels[f, k] for k, j in enumerate(r["series_joints"]) if pixels[f, k, 0] >= 0}
+        assert len(seen) >= 20, f
+        assert np.mean(_distances(seen, reference)) < 0.5, f
+    assert r["series_bake"] == [["FINISHED"], ""]
+    # a movie made by Blender (H.264: chroma is subsampled, so pixels differ a little from the PNGs)
+    assert r["movie_written"] and r["movie_source"] == "MOVIE" and r["movie_detect"] == [["FINISHED"], ""]
+    assert r["movie_scenes_before"] == r["movie_scenes_after"] == 1      # the decoding scene is removed
+    assert r["movie_frames"] == list(range(12))
+    movie = np.array(r["movie_pixels"])
+    both = (movie[..., 0] >= 0) & (pixels[..., 0] >= 0)
+    assert both.sum() > 200
+    assert np.median(np.hypot(*(movie - pixels)[both].T)) < 2.0
+    assert r["movie_frame_detect"] == [["FINISHED"], ""]       # the current frame (4 -> movie frame 3)
+    assert np.median(_distances(r["movie_frame_markers"], walk3)) < 2.0
+    # the batch: photos or a movie -> a keyed rig in one command; refusals exit 2 with one line
+    code, text = r["batch_dir"]
+    assert code == 0, text
+    assert "detected: 6 frames with a person, person detector run 1x" in text and r["batch_dir_written"]
+    assert "model body25" in text
+    code, text = r["batch_movie"]
+    assert code == 0, text
+    assert "detected: 12 frames with a person" in text and "detected.bvh" in text
+    for key, words in (("batch_single_image", "a single image"), ("batch_box_with_keypoints", "use it with --photos"),
+                       ("batch_bad_box", "give X0,Y0,X1,Y1")):
+        code, text = r[key]
+        assert code == 2 and words in text and "Traceback" not in text, (key, text)

@@ -15,7 +15,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from blender_checks import check_camera, check_series, check_single_photo
+from blender_checks import check_camera, check_detect, check_series, check_single_photo, detect_inputs
 from helpers import BPY_PYTHONS as PYTHONS, ROOT
 import core
 from core.solve.reconstruct import parse_points, reconstruct
@@ -49,7 +49,7 @@ def test_installed_extension_runs_its_core_and_unregisters_cleanly(python, exten
         (False, True, False)
     assert report["numpy"].startswith("1.26")        # what Blender 4.2-5.0 ship
     assert report["typed_error"] == "ScaleError"
-    assert len(report["empty_scene"]) == 24               # every operator the extension has
+    assert len(report["empty_scene"]) == 26               # every operator the extension has
     for name, outcome in report["empty_scene"].items():   # nothing to act on: unavailable or an error
         assert outcome in (["poll"], ["ERROR"], ["CANCELLED"]), (name, outcome)
 
@@ -88,6 +88,23 @@ def test_real_camera_end_to_end(python, extension_zip, tmp_path):
     assert out.returncode == 0, out.stdout[-3000:] + out.stderr[-3000:]
     assert "Traceback" not in out.stdout + out.stderr, (out.stdout + out.stderr)[-3000:]
     check_camera(json.loads(next(l for l in out.stdout.splitlines() if l.startswith("RESULT "))[len("RESULT "):]))
+
+
+@pytest.mark.parametrize("python", PYTHONS or [None], ids=lambda p: Path(p).parent.parent.name if p else "none")
+def test_detect_joints_end_to_end(python, extension_zip, tmp_path):
+    """Detect Joints: markers where the real MediaPipe finds the person (a JPEG, a grey PNG, RGBA,
+    16-bit), refusals that change nothing, Pick Person, a tracked series, a movie, the batch --photos."""
+    if python is None:
+        pytest.skip("no bpy venv configured (PHOTOPOSE_BPY_PYTHONS): run the suite with tools/test.sh")
+    inputs = tmp_path / "inputs.json"
+    inputs.write_text(json.dumps(detect_inputs(tmp_path)))
+    out = subprocess.run([python, str(ROOT / "tests" / "blender" / "e2e_detect.py"), str(extension_zip),
+                          str(tmp_path), str(inputs)], capture_output=True, text=True, timeout=600)
+    assert out.returncode == 0, out.stdout[-3000:] + out.stderr[-3000:]
+    assert "Traceback" not in out.stdout + out.stderr, (out.stdout + out.stderr)[-3000:]
+    fixture = json.loads((ROOT / "tests" / "core" / "data" / "blazepose_reference.json").read_text())
+    check_detect(json.loads(next(l for l in out.stdout.splitlines() if l.startswith("RESULT "))[len("RESULT "):]),
+                 fixture)
 
 
 def test_blender_bench_script_runs():
