@@ -2,7 +2,7 @@
 
 Sub-commands: ``perf`` (was ``python3 -m core bench``), ``table1``, and those of :data:`PASSTHROUGH`
 (``nearends``, ``seriesbench``, ``priorbench``, ``train-prior``, ``fit-presets``, ``tune-proportions``,
-``phone``), whose options their own modules parse.
+``phone``, ``detect``), whose options their own modules parse.
 Bad input prints one message on stderr and exits with status 2.
 """
 
@@ -47,6 +47,7 @@ PASSTHROUGH = {
     "tune-proportions": ("tune_proportions",
                          "choose the proportions estimator's settings on the corpus (--corpus FILE)"),
     "phone": ("phone", "a BVH subject filmed by a phone: perspective and estimated proportions (--bvh FILE)"),
+    "detect": ("detectbench", "the built-in joint detector: ms per photo, a 1,000-frame movie tracked, memory"),
 }
 
 

@@ -724,8 +724,10 @@ def test_every_layout_maps_onto_taylor_human_and_its_native_preset_with_existing
         for target, joint_map in layout.maps.items():
             model = load_model(target)
             assert set(joint_map) <= set(model.observed), (name, target)
-            assert set(joint_map.values()) <= set(layout.keypoints), (name, target)
-            assert set(joint_map) == set(model.observed), (name, target)  # every joint covered
+            assert set(joint_map.values()) <= set(layout.columns), (name, target)
+            uncovered = set(model.observed) - set(joint_map)  # every joint covered, but BlazePose has no small toe
+            assert not uncovered or ((name, target) == ("mediapipe_pose33", "body25")
+                                     and uncovered == {"left_small_toe", "right_small_toe"}), (name, target, uncovered)
         assert layout.maps["taylor_human"]["left_hand"] == "left_wrist"
         assert layout.maps["taylor_human"]["right_foot"] == "right_ankle"
 
