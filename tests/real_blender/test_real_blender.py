@@ -53,7 +53,8 @@ from pathlib import Path
 
 import pytest
 
-from blender_checks import HUMANOID_BONES, HUMANOID_CURVES, check_bone_maps, check_single_photo
+from blender_checks import (HUMANOID_BONES, HUMANOID_CURVES, check_bone_maps, check_detect, check_single_photo,
+                            detect_inputs)
 from helpers import ROOT
 
 SAMPLE = ROOT / "samples" / "taylor_pose.json"
@@ -63,7 +64,7 @@ TARGETS = ["local"] if LOCAL else ["trixie", "sid"]
 OPTIONAL = {"sid"}          # may be uninstallable on a given day; trixie may not
 SCRIPTS = ("e2e_single_photo.py", "e2e_installed.py", "e2e_bonemap.py", "gui_undo.py", "fake_layout.py",
            "gui_clicks.py", "gui_locate.py", "gui_drive.py", "gui_clicks.sh", "check_batch_blend.py",
-           "gui_series.py", "gui_series_drive.py", "gui_ipc.py")
+           "gui_series.py", "gui_series_drive.py", "gui_ipc.py", "e2e_detect.py")
 RUN_TIMEOUT = 300           # seconds for one Blender run (a loaded 2-core machine)
 
 
@@ -244,6 +245,32 @@ def test_real_blender_headless_end_to_end(runner, built_zip):
     report = _result(out)
     assert report["blender"].startswith(("4.", "5."))
     check_single_photo(report)
+
+
+def test_real_blender_detects_joints(runner, built_zip):
+    """Detect Joints in Debian's Blender (its own numpy, JPEG and movie decoders): the same checks as the
+    bpy tier, against the real MediaPipe's landmarks (``e2e_detect.py``)."""
+    made = runner.outside / "detect"
+    made.mkdir()
+    found = detect_inputs(made)
+    inputs = {}
+    for key, value in found.items():      # every photo copied into the root (read there by path)
+        paths = value if isinstance(value, list) else [value]
+        copied = []
+        for path in paths:
+            target = made / Path(path).name
+            if not target.exists():
+                shutil.copy(path, target)
+            copied.append(str(runner.inside / "detect" / target.name))
+        inputs[key] = copied if isinstance(value, list) else copied[0]
+    (made / "inputs.json").write_text(json.dumps(inputs))
+    (runner.outside / "detect_work").mkdir()
+    out = runner.run([runner.blender(), "-b", "--python-exit-code", "1", "--python",
+                      str(runner.inside / "e2e_detect.py"), "--", str(built_zip), str(runner.inside / "detect_work"),
+                      str(runner.inside / "detect" / "inputs.json")], user="detect", timeout=RUN_TIMEOUT * 2)
+    assert out.returncode == 0, (out.stdout + out.stderr)[-4000:]
+    fixture = json.loads((ROOT / "tests" / "core" / "data" / "blazepose_reference.json").read_text())
+    check_detect(_result(out), fixture)
 
 
 def test_real_blender_drives_every_rig_family(runner, built_zip):
