@@ -147,12 +147,14 @@ def _iou(box: np.ndarray, others: np.ndarray) -> np.ndarray:
 def weighted_nms(boxes: np.ndarray, keypoints: np.ndarray, scores: np.ndarray
                  ) -> list[tuple[np.ndarray, np.ndarray, float]]:
     """MediaPipe's weighted non-maximum suppression: each kept box is the score-weighted mean of its cluster."""
-    order = list(np.argsort(-scores, kind="stable"))
+    sized = (boxes[:, 2] > boxes[:, 0]) & (boxes[:, 3] > boxes[:, 1])  # MediaPipe drops boxes without area
+    order = [i for i in np.argsort(-scores, kind="stable") if sized[i]]
     kept = []
     while order:
         best = order[0]
         rest = np.array(order)
         overlap = _iou(boxes[best], boxes[rest]) > NMS_IOU
+        overlap[0] = True  # the best box is always in its own cluster
         cluster = rest[overlap]
         weights = scores[cluster][:, None]
         total = float(weights.sum())

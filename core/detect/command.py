@@ -58,6 +58,11 @@ def run(args: argparse.Namespace) -> dict:
     if not os.path.isdir(os.path.dirname(out)):
         raise InputError(f"--out {args.out}: its folder does not exist")
     box = parse_box(args.box)
+    if not args.each:
+        sizes = {images.read_png_size(p) for p in photos}
+        if len(sizes) > 1:
+            raise InputError(f"the photos have {len(sizes)} different sizes ({', '.join(f'{w}x{h}' for w, h in sorted(sizes))}): "
+                             "one person is tracked through photos of one size; use --each for unrelated photos")
     numbers = [_number(p, k) for k, p in enumerate(photos)]
     if len(set(numbers)) != len(numbers):
         numbers = list(range(len(photos)))
@@ -81,6 +86,11 @@ def run(args: argparse.Namespace) -> dict:
     finally:
         if os.path.exists(temporary):
             os.unlink(temporary)
+    sizes = {size for _, _, size in entries}
+    if len(sizes) > 1:
+        print(f"warning: the photos have {len(sizes)} different sizes; the keypoint importers read one image "
+              "size per series, so import the frames of one size at a time (or with on_error=skip)",
+              file=sys.stderr)
     found = sum(p is not None for p in poses)
     return {"out": out, "photos": len(photos), "found": found, "nobody": len(photos) - found,
             "detector_runs": len(photos) if tracker is None else tracker.detections,

@@ -22,6 +22,8 @@ MAX_PIXELS = 100_000_000
 #: Largest image file read, in bytes.
 MAX_BYTES = 512 * 1024 * 1024
 _CHANNELS = {0: 1, 2: 3, 3: 1, 4: 2, 6: 4}
+#: The bit depths the PNG specification allows per colour type.
+_DEPTHS = {0: (1, 2, 4, 8, 16), 2: (8, 16), 3: (1, 2, 4, 8), 4: (8, 16), 6: (8, 16)}
 
 
 def to_rgb8(pixels: np.ndarray, what: str = "the photo") -> np.ndarray:
@@ -38,7 +40,7 @@ def to_rgb8(pixels: np.ndarray, what: str = "the photo") -> np.ndarray:
     elif np.issubdtype(pixels.dtype, np.floating):
         if not np.all(np.isfinite(pixels)):
             raise InputError(f"{what}: the pixels hold NaN or infinite values")
-        values = np.rint(np.clip(pixels, 0.0, 1.0) * 255.0).astype(np.uint8)
+        values = np.rint(np.clip(pixels.astype(np.float64), 0.0, 1.0) * 255.0).astype(np.uint8)
     else:
         raise InputError(f"{what}: pixels of type {pixels.dtype} are not supported (8-bit, 16-bit or float)")
     colour = values[:, :, :1] if values.shape[2] <= 2 else values[:, :, :3]
@@ -99,6 +101,19 @@ def _unfilter(raw: np.ndarray, rows: int, stride: int, bpp: int, path: str) -> n
     return out
 
 
+def read_png_size(path: str) -> tuple[int, int]:
+    """A PNG file's (width, height) from its header, or an InputError naming the file."""
+    try:
+        with open(path, "rb") as handle:
+            head = handle.read(24)
+    except OSError as error:
+        raise InputError(f"{path}: cannot be read ({error.strerror})") from None
+    if not head.startswith(PNG_SIGNATURE) or head[12:16] != b"IHDR":
+        raise InputError(f"{path}: not a PNG file (this command reads PNG; other formats are read "
+                         "inside Blender: the batch command's --photos or Detect Joints)")
+    return struct.unpack(">II", head[16:24])
+
+
 def read_png(path: str) -> np.ndarray:
     """A PNG file as (H, W, 3) uint8 sRGB (8- or 16-bit, grey, palette, alpha; not interlaced)."""
     if not os.path.isfile(path):
@@ -121,7 +136,7 @@ def read_png(path: str) -> np.ndarray:
     if header is None:
         raise InputError(f"{path}: damaged PNG (no IHDR chunk)")
     width, height, depth, colour, _, _, interlace = header
-    if colour not in _CHANNELS or depth not in (1, 2, 4, 8, 16):
+    if colour not in _CHANNELS or depth not in _DEPTHS[colour]:
         raise InputError(f"{path}: damaged PNG (colour type {colour}, bit depth {depth})")
     if interlace:
         raise InputError(f"{path}: interlaced PNG is not supported; save it without interlacing")
