@@ -61,26 +61,25 @@ def warp(image: np.ndarray, rect: Rect, size: tuple[int, int], replicate: bool) 
     Outside the image the border is replicated (``replicate``) or black.
     """
     x, y = source_coordinates(rect, size)
-    fx = np.rint(np.clip(x * _TAB, -2.0 ** 31, 2.0 ** 31 - 1)).astype(np.int64)
-    fy = np.rint(np.clip(y * _TAB, -2.0 ** 31, 2.0 ** 31 - 1)).astype(np.int64)
+    limit = 2.0 ** 30
+    fx = np.rint(np.clip(x * _TAB, -limit, limit)).astype(np.int32)  # OpenCV's cvRound: half to even
+    fy = np.rint(np.clip(y * _TAB, -limit, limit)).astype(np.int32)
     x0, ax = fx >> 5, fx & (_TAB - 1)
     y0, ay = fy >> 5, fy & (_TAB - 1)
-    rows, cols = image.shape[:2]
-    flat = image.reshape(rows * cols, image.shape[2])
-    total = np.zeros(x.shape + (image.shape[2],), dtype=np.int32)
-    inside_x = [(x0 + d >= 0) & (x0 + d < cols) for d in (0, 1)]
-    inside_y = [(y0 + d >= 0) & (y0 + d < rows) for d in (0, 1)]
-    columns = [np.clip(x0 + d, 0, cols - 1) for d in (0, 1)]
-    lines = [np.clip(y0 + d, 0, rows - 1) * cols for d in (0, 1)]
-    fraction_x = [(_TAB - ax), ax]
-    fraction_y = [(_TAB - ay), ay]
-    for dy in (0, 1):
-        for dx in (0, 1):
-            weight = (fraction_y[dy] * fraction_x[dx] * _TAB).astype(np.int32)
+    rows, cols, channels = image.shape
+    flat = image.reshape(rows * cols, channels)
+    total = None
+    for dy, wy in ((0, _TAB - ay), (1, ay)):
+        yy = y0 + dy
+        line = np.clip(yy, 0, rows - 1) * cols
+        for dx, wx in ((0, _TAB - ax), (1, ax)):
+            xx = x0 + dx
+            weight = wy * wx * _TAB
             if not replicate:
-                weight *= inside_y[dy] & inside_x[dx]
-            pixels = flat[lines[dy] + columns[dx]]
-            total += pixels * weight[..., None]
+                weight *= (yy >= 0) & (yy < rows) & (xx >= 0) & (xx < cols)
+            pixels = np.take(flat, (line + np.clip(xx, 0, cols - 1)).ravel(), axis=0)
+            term = pixels.reshape(x.shape + (channels,)) * weight[..., None]
+            total = term if total is None else np.add(total, term, out=total)
     total += 1 << (_SHIFT - 1)
     total >>= _SHIFT
     return total.astype(np.uint8)
