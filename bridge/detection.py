@@ -39,10 +39,9 @@ def image_pixels(image: bpy.types.Image) -> np.ndarray:
     flat = np.empty(width * height * image.channels, dtype=np.float32)
     image.pixels.foreach_get(flat)
     pixels = flat.reshape(height, width, image.channels)[::-1]
-    linear = image.is_float and image.colorspace_settings.name != "Non-Color"  # float buffers are scene linear
-    if linear:
-        rgb = pixels[:, :, :3] if image.channels >= 3 else pixels[:, :, :1]
-        pixels = core_images.linear_to_srgb(rgb)
+    pixels = pixels[:, :, :3] if image.channels >= 3 else pixels[:, :, :1]   # alpha is not the photo
+    if image.is_float and image.colorspace_settings.name != "Non-Color":       # float buffers are scene linear
+        pixels = core_images.linear_to_srgb(pixels)
     return core_images.to_rgb8(pixels, f"the image '{image.name}'")
 
 

@@ -378,6 +378,12 @@ def check_detect(r: dict, fixture: dict) -> None:
     assert r["box_around"] == [["FINISHED"], ""] and r["detect_in_box"] == [["FINISHED"], ""]
     assert _distances(r["box_markers"], hopper).mean() < 15      # the same person, from a box-cropped detection
     assert r["box_clear"] == [["FINISHED"], ""] and r["box_after_clear"] is None
+    # the overlay draws both boxes on the photo: the drawn one (white) and the detected person's (green)
+    (pick_colour, pick), (person_colour, person) = r["box_lines"]
+    assert pick_colour[:3] == [1.0, 1.0, 1.0] and person_colour[1] > person_colour[0]
+    assert np.allclose(pick, [[40, 60], [480, 60], [480, 600], [40, 600]], atol=1e-3)
+    x0, y0, x1, y1 = r["box_person"][:4]
+    assert np.allclose(person, [[x0, y0], [x1, y0], [x1, y1], [x0, y1]], atol=1e-3)
     for key, words in (("nobody", "no person found in 'taylor_pose.png'"), ("tiny", "too small to find a person"),
                        ("truncated", "no person found")):
         assert r[f"{key}_add"] == [["FINISHED"], ""], key

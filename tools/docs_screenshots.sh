@@ -16,6 +16,7 @@ SHOTS=(
   "8-drag-scale.png 4-drag-scale.png 732x640+300+80"
   "series-2-baked.png 7-series-baked.png 732x640+300+80"
   "series-3-progress.png 8-series-progress.png 1050x370+0+430"
+  "detect-joints.png 9-detect-joints.png 1280x800+0+0"
 )
 if convert -version 2>/dev/null | grep -q ImageMagick; then
   run() { convert "$@"; }

@@ -19,7 +19,7 @@ from __future__ import annotations
 
 import math
 import os
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from functools import lru_cache
 
 import numpy as np
@@ -45,6 +45,8 @@ SCORE_CLIP = 100.0
 LANDMARKS = 33
 #: Smallest photo side the detector is given (a 16×16 crop of a person carries no pose).
 MIN_SIDE = 16
+#: Larger photos are averaged down by a whole factor to at most this many pixels a side first.
+WORK_SIDE = 1280
 
 
 @dataclass(frozen=True)
@@ -256,10 +258,9 @@ def landmarks(image: np.ndarray, area: Rect, nets: Networks | None = None,
                 person=person)
 
 
-def detect(image: np.ndarray, within: tuple[float, float, float, float] | None = None,
-           what: str = "the photo", nets: Networks | None = None) -> Pose | None:
-    """The pose of the best person in ``image`` (or in the box ``within``), None when no person is found."""
-    image = check_image(image, what)
+def find(image: np.ndarray, within: tuple[float, float, float, float] | None = None,
+         nets: Networks | None = None) -> Pose | None:
+    """MediaPipe's pipeline on ``image`` as it is: the best person's pose, None when nobody is found."""
     nets = nets or networks()
     people = detect_people(image, within, nets)
     if not people:
@@ -267,3 +268,57 @@ def detect(image: np.ndarray, within: tuple[float, float, float, float] | None =
     person = people[0]
     pose = landmarks(image, region(person.keypoints[0], person.keypoints[1]), nets, person)
     return pose if pose.score >= MIN_PRESENCE else None
+
+
+def reduced(image: np.ndarray) -> tuple[np.ndarray, int]:
+    """``image`` shrunk by a whole factor ``k`` (box filter) to at most :data:`WORK_SIDE` a side, and ``k``.
+
+    The networks see 224- and 256-pixel crops resampled with four taps per pixel, as MediaPipe's are; from a
+    photo many times larger that sampling aliases, so a phone photo is first averaged down. Photos up to
+    :data:`WORK_SIDE` are left as they are (``k = 1``), exactly what MediaPipe sees.
+    """
+    rows, cols = image.shape[:2]
+    k = -(-max(rows, cols) // WORK_SIDE)
+    if k <= 1:
+        return image, 1
+    h, w = rows // k, cols // k
+    blocks = image[:h * k, :w * k].reshape(h, k, w, k, image.shape[2])
+    total = blocks.sum(axis=(1, 3), dtype=np.uint32)
+    return ((total + (k * k) // 2) // (k * k)).astype(np.uint8), k
+
+
+def to_reduced(value: np.ndarray | float, k: int) -> np.ndarray | float:
+    """Pixel coordinates of the photo -> of its reduction by ``k`` (pixel centres at whole numbers)."""
+    return (np.asarray(value, dtype=float) - (k - 1) / 2.0) / k if k > 1 else value
+
+
+def from_reduced(pose: Pose, k: int) -> Pose:
+    """A pose found in the reduction by ``k`` in the photo's own pixels."""
+    if k == 1:
+        return pose
+
+    def back(p: np.ndarray) -> np.ndarray:
+        return np.asarray(p, dtype=float) * k + (k - 1) / 2.0
+
+    r = pose.region
+    area = Rect(float(back(r.cx)), float(back(r.cy)), r.width * k, r.height * k, r.rotation)
+    person = pose.person
+    if person is not None:
+        x0, y0, x1, y1 = person.box
+        corners = back(np.array([[x0, y0], [x1, y1]]))
+        person = Person(tuple(float(v) for v in corners.ravel()), person.score, back(person.keypoints))
+    return replace(pose, points=back(pose.points), depth=pose.depth * k, region=area, aux=back(pose.aux),
+                   person=person)
+
+
+def detect(image: np.ndarray, within: tuple[float, float, float, float] | None = None,
+           what: str = "the photo", nets: Networks | None = None) -> Pose | None:
+    """The pose of the best person in ``image`` (or in the box ``within``), None when no person is found.
+
+    Photos larger than :data:`WORK_SIDE` are reduced first (:func:`reduced`); the pose is in the photo's pixels.
+    """
+    image = check_image(image, what)
+    small, k = reduced(image)
+    box = None if within is None else tuple(float(v) for v in to_reduced(np.array(within), k))
+    pose = find(small, box, nets)
+    return None if pose is None else from_reduced(pose, k)

@@ -40,10 +40,11 @@ def to_rgb8(pixels: np.ndarray, what: str = "the photo") -> np.ndarray:
     elif np.issubdtype(pixels.dtype, np.floating):
         if not np.all(np.isfinite(pixels)):
             raise InputError(f"{what}: the pixels hold NaN or infinite values")
-        values = np.rint(np.clip(pixels.astype(np.float64), 0.0, 1.0) * 255.0).astype(np.uint8)
+        wide = pixels if pixels.dtype.itemsize >= 4 else pixels.astype(np.float32)  # half floats scaled exactly
+        values = np.rint(np.clip(wide, 0.0, 1.0) * 255.0).astype(np.uint8)
     else:
         raise InputError(f"{what}: pixels of type {pixels.dtype} are not supported (8-bit, 16-bit or float)")
-    colour = values[:, :, :1] if values.shape[2] <= 2 else values[:, :, :3]
+    colour = values[:, :, :1] if values.shape[2] <= 2 else values[:, :, :3]  # alpha dropped
     return np.ascontiguousarray(np.repeat(colour, 3, axis=2) if colour.shape[2] == 1 else colour)
 
 

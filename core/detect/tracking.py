@@ -74,28 +74,35 @@ class Tracker:
         self.reset()
 
     def reset(self) -> None:
+        self._k = getattr(self, "_k", 1)
         self._region: blazepose.Rect | None = None
         self._aux = OneEuro(AUX_MIN_CUTOFF, AUX_BETA)
 
     def step(self, image: np.ndarray, what: str = "the frame") -> Pose | None:
         image = blazepose.check_image(image, what)
         nets = self.nets = self.nets or blazepose.networks()
+        small, k = blazepose.reduced(image)
+        if k != self._k:              # another size: start again (regions are in the reduced pixels)
+            self.reset()
+            self._k = k
         pose = None
         if self._region is not None:
-            pose = blazepose.landmarks(image, self._region, nets)
+            pose = blazepose.landmarks(small, self._region, nets)
             if pose.score < MIN_PRESENCE:
                 pose = None
                 self.reset()
         if pose is None:
             self.detections += 1
-            pose = blazepose.detect(image, self.within, what, nets)
+            box = None if self.within is None else tuple(float(v) for v in blazepose.to_reduced(
+                np.array(self.within), k))
+            pose = blazepose.find(small, box, nets)
         if pose is None:
             self.reset()
             return None
         size = blazepose.region(pose.aux[0], pose.aux[1]).width / blazepose.ROI_SCALE
         aux = self._aux(pose.aux, 1.0 / max(size, 1e-6), self.fps)
         self._region = blazepose.region(aux[0], aux[1])
-        return pose
+        return blazepose.from_reduced(pose, k)
 
 
 def track(frames: Iterable[np.ndarray], within: tuple[float, float, float, float] | None = None,

@@ -109,6 +109,11 @@ out["detect_in_far_box_unchanged"] = scene_state() == before
 out["box_around"] = call(bpy.ops.photo_pose.pick_person, box=(40, 60, 480, 600))
 out["detect_in_box"] = call(bpy.ops.photo_pose.detect_joints, min_confidence=0.5)
 out["box_markers"] = marker_pixels()
+overlay = harness.submodule("overlay")
+from mathutils import Vector  # noqa: E402
+out["box_person"] = list(figure.person_box(fig()))
+out["box_lines"] = [[colour, [list(photo_io.local_to_pixel(fig().photo, fig().photo.matrix_world.inverted() @ Vector(a)))
+                              for a, _ in lines]] for colour, lines in overlay.box_lines(fig())]
 out["box_clear"] = call(bpy.ops.photo_pose.pick_person, clear=True)
 out["box_after_clear"] = figure.detect_box(fig())
 

@@ -615,6 +615,35 @@ def test_a_box_on_a_larger_canvas_finds_the_same_person_shifted():
     assert d.mean() < 0.1 and d.max() < 0.5
 
 
+def test_a_photo_larger_than_the_work_size_is_averaged_down_first():
+    # a 1600 x 1200 photo: the walker scaled up 2x, on its own background colour (the mannequin is
+    # found only while it fills enough of the frame, so the reduction is what can be checked exactly)
+    image = walk(3)
+    canvas = np.empty((600, 800, 3), np.uint8)
+    canvas[:] = image[0, 0]
+    canvas[60:540, 160:640] = image
+    big = np.repeat(np.repeat(canvas, 2, axis=0), 2, axis=1)
+    small, k = blazepose.reduced(big)
+    assert k == 2 and np.array_equal(small, canvas)          # a box filter by a whole factor
+    assert blazepose.reduced(np.zeros((3000, 4000, 3), np.uint8))[0].shape == (750, 1000, 3)  # a phone's 12 MP
+    pose, direct = blazepose.detect(big), blazepose.find(canvas)
+    assert pose is not None and direct is not None
+    # the pose of the reduction, in the big photo's pixels (pixel centres: x_big = 2 x_small + 0.5)
+    np.testing.assert_allclose(pose.points, direct.points * 2 + 0.5, atol=1e-9)
+    np.testing.assert_allclose(pose.box, np.array(direct.box) * 2 + 0.5, atol=1e-9)
+    assert pose.region.width == pytest.approx(direct.region.width * 2)
+    # a box given in the big photo's pixels picks the person the same way
+    inside = blazepose.detect(big, within=(250, 60, 1350, 1140))
+    assert inside is not None and np.median(np.hypot(*(inside.points - pose.points).T)) < 20
+    # photos up to WORK_SIDE are given to the networks as they are (MediaPipe's exact input)
+    assert blazepose.reduced(canvas)[1] == 1 and blazepose.reduced(canvas)[0] is canvas
+    tracker = tracking.Tracker()
+    first, second = tracker.step(big), tracker.step(big)
+    assert tracker.detections == 1
+    np.testing.assert_allclose(first.points, pose.points, atol=1e-9)
+    assert np.median(np.hypot(*(second.points - pose.points).T)) < 8
+
+
 @pytest.fixture(scope="module")
 def two_people():
     """The walker and its mirror image side by side (960 x 480)."""

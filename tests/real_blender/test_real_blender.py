@@ -51,6 +51,7 @@ import uuid
 import warnings
 from pathlib import Path
 
+import numpy as np
 import pytest
 
 from blender_checks import (HUMANOID_BONES, HUMANOID_CURVES, check_bone_maps, check_detect, check_single_photo,
@@ -64,7 +65,7 @@ TARGETS = ["local"] if LOCAL else ["trixie", "sid"]
 OPTIONAL = {"sid"}          # may be uninstallable on a given day; trixie may not
 SCRIPTS = ("e2e_single_photo.py", "e2e_installed.py", "e2e_bonemap.py", "gui_undo.py", "fake_layout.py",
            "gui_clicks.py", "gui_locate.py", "gui_drive.py", "gui_clicks.sh", "check_batch_blend.py",
-           "gui_series.py", "gui_series_drive.py", "gui_ipc.py", "e2e_detect.py")
+           "gui_series.py", "gui_series_drive.py", "gui_ipc.py", "e2e_detect.py", "gui_detect.py")
 RUN_TIMEOUT = 300           # seconds for one Blender run (a loaded 2-core machine)
 
 
@@ -415,6 +416,38 @@ def test_real_blender_window_undo(runner, built_zip):
     # a bone map (auto-map on the generated rig), a flip through it, undone step by step
     assert report["auto_mapped"] and report["mapped_flip_changed"]
     assert report["mapped_undo_restored"] and report["map_undone"]
+
+
+def test_real_blender_detect_joints_in_a_window(runner, built_zip):
+    """Detect Joints on a real photo in a real window (``gui_detect.py``): the markers where MediaPipe
+    puts the landmarks, and a screenshot of what the user sees (kept in ``out/screenshots/``)."""
+    from PIL import Image
+
+    xvfb = _xvfb(runner)
+    (runner.outside / "gui_detect").mkdir()
+    photo = Path(detect_inputs(runner.outside / "gui_detect")["hopper"])
+    shutil.copy(photo, runner.outside / "gui_detect" / photo.name)
+    out = runner.run(xvfb + [runner.blender(), "--python", str(runner.inside / "gui_detect.py"), "--", str(built_zip),
+                             str(runner.inside / "gui_detect"), str(runner.inside / "gui_detect" / photo.name)],
+                     user="gui_detect")
+    report = _result(out)
+    assert "error" not in report, report.get("error")
+    assert report["install"] == ["FINISHED"] and report["add_photo"] == ["FINISHED"]
+    assert report["detect"] == ["FINISHED"] and report["create_rig"] == ["FINISHED"]
+    fixture = json.loads((ROOT / "tests" / "core" / "data" / "blazepose_reference.json").read_text())
+    names = __import__("core.keypoints.layouts", fromlist=["layout"]).layout("mediapipe_pose33").keypoints
+    hopper = dict(zip(names, fixture["photos"][0]["landmarks"]))
+    shoulders = [report["markers"][j] for j in ("left_shoulder", "right_shoulder")]
+    for marker, joint in zip(shoulders, ("left_shoulder", "right_shoulder")):
+        assert abs(marker[0] - hopper[joint][0]) < 0.5 and abs(marker[1] - hopper[joint][1]) < 0.5
+    assert report["redraws"] >= 2                          # drawn after the last change, not slept on
+    shot = runner.outside / "gui_detect" / "detect-joints.png"
+    assert report["screenshot"].endswith("detect-joints.png"), report["screenshot"]
+    shots = ROOT / "out" / "screenshots" / runner.target
+    shots.mkdir(parents=True, exist_ok=True)
+    shutil.copy(shot, shots / "detect-joints.png")         # kept for tools/docs_screenshots.sh
+    image = np.asarray(Image.open(shot).convert("RGB"))
+    assert image.shape == (800, 1280, 3) and image.std() > 20
 
 
 SHOTS = ("1-placing-joints.png", "2-joints-placed.png", "3-auto-near-ends.png", "4-create-rig.png",
