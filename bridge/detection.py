@@ -160,18 +160,19 @@ def place(context: bpy.types.Context, fig: Any, photo: bpy.types.Object, model: 
     Returns how many were placed and the hidden joints. Everything is checked before a marker moves.
     """
     found = detected.joints(pose, model)
+    width, height = photo_io.image_size(photo)
     pixels = np.full((len(model.observed), 2), np.nan)
-    hidden = []
+    confidence = np.full(len(model.observed), np.nan)
     for j, joint in enumerate(model.observed):
-        u, v, confidence = found.get(joint, (np.nan, np.nan, 0.0))
-        width, height = photo_io.image_size(photo)
-        if confidence >= min_confidence and -0.5 <= u <= width + 0.5 and -0.5 <= v <= height + 0.5:
-            pixels[j] = (u, v)
-        else:
-            hidden.append(joint)
+        if joint in found:
+            u, v, c = found[joint]
+            inside = -0.5 <= u <= width + 0.5 and -0.5 <= v <= height + 0.5
+            pixels[j], confidence[j] = (u, v), (c if inside else np.nan)
+    missing = detected.hidden(model, confidence, min_confidence)
+    pixels[missing] = np.nan
+    hidden = [joint for j, joint in enumerate(model.observed) if missing[j]]
     if len(hidden) == len(model.observed):
-        raise InputError(f"the person was found but none of model '{model.name}''s joints is confident "
-                         f"enough (confidence >= {min_confidence:g}); lower Minimum Confidence")
+        raise InputError(f"the person was found but none of model '{model.name}''s joints is on the photo")
     single.check_on_photo(photo, model, pixels, "detected joint")
     for j, joint in enumerate(model.observed):
         if np.isnan(pixels[j, 0]):

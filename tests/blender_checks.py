@@ -367,8 +367,10 @@ def check_detect(r: dict, fixture: dict) -> None:
     hopper = _landmarks(photos["grace_hopper.jpg"])
     assert len(r["hopper_markers"]) >= 7          # head and shoulders; the rest is out of the photo (hidden)
     assert _distances(r["hopper_markers"], hopper).max() < 0.5
-    box = photos["grace_hopper.jpg"]["detection"]["box"]
-    assert np.allclose(r["hopper_box"][:4], box, atol=0.5) and r["hopper_box"][4] > 0.5
+    landmarks = np.array(photos["grace_hopper.jpg"]["landmarks"])
+    seen = landmarks[landmarks[:, 3] >= 0.5, :2]            # the person's box: the landmarks seen
+    assert np.allclose(r["hopper_box"][:4], [*seen.min(axis=0), *seen.max(axis=0)], atol=0.5)
+    assert r["hopper_box"][4] > 0.5
     assert r["detect_undo_flag"]
     # refused: the scene is exactly as it was, and the message says why
     assert r["box_small"][0] == ["ERROR"] and "too small" in r["box_small"][1] and r["box_small_unchanged"]

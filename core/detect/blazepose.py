@@ -51,7 +51,11 @@ WORK_SIDE = 1280
 
 @dataclass(frozen=True)
 class Person:
-    """One detected person: a box (pixels: x0, y0, x1, y1), a score and the four detector keypoints."""
+    """One detected person: the detector's box (pixels: x0, y0, x1, y1), a score and its four keypoints.
+
+    BlazePose's detector finds people by their head: its box is around the face, and the keypoints
+    (hip centre, a point giving the body's size and rotation, shoulder centre, a head point) give the body.
+    """
 
     box: tuple[float, float, float, float]
     score: float
@@ -79,9 +83,7 @@ class Pose:
 
     @property
     def box(self) -> tuple[float, float, float, float]:
-        """The person's box: the detector's when the pose came from a detection, else the landmarks' extent."""
-        if self.person is not None:
-            return self.person.box
+        """The person's box: the extent of the landmarks seen (visibility >= 0.5; all when none is)."""
         seen = self.points[self.visibility >= 0.5] if np.any(self.visibility >= 0.5) else self.points
         (x0, y0), (x1, y1) = seen.min(axis=0), seen.max(axis=0)
         return float(x0), float(y0), float(x1), float(y1)

@@ -18,6 +18,7 @@ import numpy as np
 
 from ..model import Model
 from ..keypoints.layouts import joint_map, layout, with_derived
+from ..solve.occlusion import inferable
 from .blazepose import Pose
 
 LAYOUT = "mediapipe_pose33"
@@ -54,18 +55,43 @@ def joints(pose: Pose, model: Model) -> dict[str, tuple[float, float, float]]:
             for j, k in joint_map(grid, model).items() if j in model.observed}
 
 
+def hidden(model: Model, confidence: np.ndarray, min_confidence: float) -> np.ndarray:
+    """Which of ``model``'s observed joints to leave hidden (inferred): those under ``min_confidence``,
+    as far as the core can infer them.
+
+    BlazePose gives every landmark a position, sure or not, so where hiding every unsure joint would
+    leave a frame the core cannot solve (the root hidden, an ankle hidden between a shin and a seen
+    heel), the most confident of them are shown again, one at a time, until it can. ``confidence``
+    ``(n_observed,)``, NaN for joints the detector does not give (always hidden).
+    """
+    given = ~np.isnan(confidence)
+    missing = ~given | (confidence < min_confidence)
+    order = [j for j in np.argsort(-np.nan_to_num(confidence, nan=-1.0), kind="stable") if given[j]]
+    for j in order:
+        if inferable(model, missing):
+            break
+        missing[j] = False
+    return missing
+
+
 def series(doc: dict, model: Model, min_confidence: float | None = None, what: str = "the detected joints"):
     """The detector's document as a :class:`core.keypoints.KeypointSeries` of ``model``'s joints.
 
-    The same reading, mapping and checks as importing the file written by ``python3 -m core detect``.
+    The same reading, mapping and checks as importing the file written by ``python3 -m core detect``;
+    joints under ``min_confidence`` are hidden per frame as far as they can be inferred (:func:`hidden`).
     """
     from ..keypoints import assemble, mediapipe_json
     from ..keypoints.raw import Notes
 
     result = mediapipe_json.read(what, doc, 0, None)
     loaded = assemble.build(result.frames, layout(LAYOUT), model, zeros_missing=False, person="confident",
-                            min_confidence=min_confidence, image_size=None, skip=False, fmt="mediapipe",
+                            min_confidence=None, image_size=None, skip=False, fmt="mediapipe",
                             notes=Notes(), what=what)
+    if min_confidence:
+        points = loaded.points.copy()
+        for f in range(len(points)):
+            points[f, hidden(model, loaded.confidence[f], min_confidence)] = np.nan
+        loaded = dataclasses.replace(loaded, points=points)
     # the landmarks a model has no joint for (face, hands) are expected here, not worth a warning
     kept = tuple(w for w in loaded.warnings if not w.startswith(f"{layout(LAYOUT).title} keypoint(s)"))
     return dataclasses.replace(loaded, warnings=kept)

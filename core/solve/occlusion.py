@@ -106,17 +106,10 @@ def infer_ranked(model: Model, pixels: np.ndarray, s: float, near: np.ndarray, a
     return pose, near_f, inferred, float(ranked.scores[0])
 
 
-def infer_frame(model: Model, pixels: np.ndarray, s: float, near: np.ndarray,
-                aspect: float = 1.0, frame: int = 0) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """Reconstruct one frame whose observed pixels ``(n, 2)`` contain NaN rows.
-
-    Returns ``(joints (J, 3), near (S,), inferred joint mask (J,))``.  ``s`` must
-    be at least the ``s_min`` of the seen segments.
-    """
-    topo = _topology(model)
+def _plan(model: Model, topo: _Topology, missing: np.ndarray, where: str) -> tuple[list[int], list[int]]:
+    """The missing joints inferred between two seen ones and those at the end of a chain; an
+    InferenceError naming the first that cannot be inferred."""
     n = len(model.observed)
-    missing = np.flatnonzero(np.isnan(pixels[:, 0]))
-    where = f"frame {frame}: joint"
     plan_middle, plan_end = [], []
     for j in missing:
         name = model.observed[j]
@@ -142,6 +135,29 @@ def infer_frame(model: Model, pixels: np.ndarray, s: float, near: np.ndarray,
         else:
             raise InferenceError(f"{where} '{name}' is missing and carries more than one seen branch "
                                  "(or a missing joint right after it); it cannot be inferred")
+    return plan_middle, plan_end
+
+
+def inferable(model: Model, missing: np.ndarray) -> bool:
+    """Whether the observed joints flagged in ``missing`` ``(n_observed,)`` could all be inferred."""
+    try:
+        _plan(model, _topology(model), np.flatnonzero(missing), "joint")
+    except InferenceError:
+        return False
+    return True
+
+
+def infer_frame(model: Model, pixels: np.ndarray, s: float, near: np.ndarray,
+                aspect: float = 1.0, frame: int = 0) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Reconstruct one frame whose observed pixels ``(n, 2)`` contain NaN rows.
+
+    Returns ``(joints (J, 3), near (S,), inferred joint mask (J,))``.  ``s`` must
+    be at least the ``s_min`` of the seen segments.
+    """
+    topo = _topology(model)
+    n = len(model.observed)
+    missing = np.flatnonzero(np.isnan(pixels[:, 0]))
+    plan_middle, plan_end = _plan(model, topo, missing, f"frame {frame}: joint")
 
     # Provisional image points for the missing joints: middle joints halfway, ends on the parent.
     filled = pixels.copy()

@@ -1,7 +1,7 @@
 """Runs in a real Blender with a window (under Xvfb): Detect Joints on a real photo, as a user sees it.
 
 Default startup scene, the startup cube removed (it would stand in front of the photo); Add Photo
-(matplotlib's Grace Hopper), the view through the photo's camera with the sidebar on the Photo
+(scikit-image's cameraman, a real grey photo of a standing man), the view through the photo's camera with the sidebar on the Photo
 Pose tab; *Detect Joints* invoked in that 3D view as its button does; *Create Rig*. Then, once
 Blender has drawn the window after the last change (a draw handler counts the redraws, no fixed
 sleep), a screenshot of the screen (``xwd | convert``: Blender's own screenshot is black under
@@ -25,6 +25,7 @@ from gui_ipc import quit_blender  # noqa: E402
 zip_path, work, photo_path = harness.args()[:3]
 import bpy  # noqa: E402
 
+bpy.context.preferences.view.show_splash = False   # the first-run splash would cover the view
 out: dict = {"blender": bpy.app.version_string, "install": harness.install(zip_path, os.path.join(work, "user"))}
 draws = {"n": 0}
 
@@ -58,6 +59,7 @@ def steps():
         pass
     fig = bpy.context.scene.photo_pose.figures[0]
     fig.model = "body25"
+    bpy.context.scene.photo_pose.show_ghost = False   # the rig alone over the photo
     with bpy.context.temp_override(window=window, area=area, region=region):
         out["detect"] = sorted(bpy.ops.photo_pose.detect_joints("INVOKE_DEFAULT", scope="PHOTO"))
         out["create_rig"] = sorted(bpy.ops.photo_pose.create_rig())
@@ -65,6 +67,8 @@ def steps():
     out["markers"] = {j: list(photo_io.local_to_pixel(fig.photo, m.location))
                       for j, m in photo_io.markers(fig.photo).items()}
     out["person_box"] = list(harness.submodule("bridge.figure").person_box(fig) or [])
+    with bpy.context.temp_override(window=window, area=area, region=region):
+        bpy.ops.view3d.view_center_camera()   # again, now that the sidebar has its width
     # wait for two redraws of the 3D view after the last change (the sidebar and overlay drawn)
     area.tag_redraw()
     start = draws["n"]

@@ -573,7 +573,9 @@ def test_detection_and_region_match_mediapipe(entry, static_poses):
     assert pose.person is not None
     assert pose.person.score == pytest.approx(det["score"], abs=1e-3)
     np.testing.assert_allclose(pose.person.box, det["box"], atol=0.5)
-    np.testing.assert_allclose(pose.box, det["box"], atol=0.5)
+    # the person's box is the extent of the landmarks seen (the detector's own box is around the face)
+    seen = np.array(entry["landmarks"])[pose.visibility >= 0.5, :2]    # (a visibility near 0.5 may flip)
+    np.testing.assert_allclose(pose.box, [*seen.min(axis=0), *seen.max(axis=0)], atol=0.5)
     np.testing.assert_allclose(pose.person.keypoints, det["keypoints"], atol=0.5)
     assert rect_error(pose.region, entry["region"]) < 0.5
     assert angle_error(pose.region.rotation, entry["region"]["rotation"]) < 1e-3
@@ -630,6 +632,7 @@ def test_a_photo_larger_than_the_work_size_is_averaged_down_first():
     assert pose is not None and direct is not None
     # the pose of the reduction, in the big photo's pixels (pixel centres: x_big = 2 x_small + 0.5)
     np.testing.assert_allclose(pose.points, direct.points * 2 + 0.5, atol=1e-9)
+    np.testing.assert_allclose(pose.person.box, np.array(direct.person.box) * 2 + 0.5, atol=1e-9)
     np.testing.assert_allclose(pose.box, np.array(direct.box) * 2 + 0.5, atol=1e-9)
     assert pose.region.width == pytest.approx(direct.region.width * 2)
     # a box given in the big photo's pixels picks the person the same way
@@ -806,14 +809,15 @@ def test_smooth_filters_each_run_and_keeps_the_gaps():
     assert out[2] is None and len(out) == 6
     np.testing.assert_array_equal(out[0].points, tracks[0])          # each run starts unfiltered
     np.testing.assert_array_equal(out[3].points, tracks[3])
-    want = tracking.one_euro(tracks[3:6], np.full(3, 200.0), 30.0)
+    extent = tracks[3:6].max(axis=1) - tracks[3:6].min(axis=1)       # the person's size: the landmarks' extent
+    want = tracking.one_euro(tracks[3:6], extent.mean(axis=1), 30.0)
     np.testing.assert_allclose(np.stack([p.points for p in out[3:]]), want)
     assert not np.allclose(out[4].points, tracks[4])                  # later frames are filtered
     np.testing.assert_array_equal(out[4].visibility, poses[4].visibility)
     np.testing.assert_array_equal(poses[4].points, tracks[4])         # the input poses are untouched
 
 
-def test_pose_box_without_a_detection_is_the_visible_landmarks_extent():
+def test_pose_box_is_the_visible_landmarks_extent():
     points = np.array([[10.0, 20.0], [30.0, 5.0], [500.0, 500.0]])
     pose = Pose(points=points, depth=np.zeros(3), visibility=np.array([0.9, 0.6, 0.1]), presence=np.ones(3),
                 score=0.9, region=Rect(0, 0, 1, 1), aux=np.zeros((2, 2)))
@@ -821,4 +825,4 @@ def test_pose_box_without_a_detection_is_the_visible_landmarks_extent():
     hidden = Pose(points=points, depth=np.zeros(3), visibility=np.zeros(3), presence=np.ones(3), score=0.9,
                   region=Rect(0, 0, 1, 1), aux=np.zeros((2, 2)))
     assert hidden.box == (10.0, 5.0, 500.0, 500.0)
-    assert _pose(points, (1.0, 2.0, 3.0, 4.0)).box == (1.0, 2.0, 3.0, 4.0)
+    assert _pose(points, (1.0, 2.0, 3.0, 4.0)).box == (10.0, 5.0, 500.0, 500.0)   # not the detector's (face) box

@@ -292,3 +292,42 @@ def test_detect_tracks_only_photos_of_one_size_and_warns_on_mixed_sizes_with_eac
     err = capsys.readouterr().err
     assert "warning: the photos have 2 different sizes" in err
     assert len(json.loads(out.read_text())["frames"]) == 2
+
+
+# ====================================================================== which unsure joints stay hidden
+from hypothesis import given, settings, strategies as st  # noqa: E402
+
+from core.solve.occlusion import inferable  # noqa: E402
+
+
+@pytest.mark.parametrize("name", ["body25", "mediapipe_pose", "coco17", "taylor_human"])
+def test_unsure_joints_stay_hidden_only_as_far_as_they_can_be_inferred(name):
+    model = load_model(name)
+    n = len(model.observed)
+    sure = np.ones(n)
+    assert not detected.hidden(model, sure, 0.5).any()
+    # the root (or a hip the root is the midpoint of) under the threshold: shown again, it is needed
+    needed = model.root if model.root in model.observed else "left_hip"
+    unsure = sure.copy()
+    unsure[model.observed.index(needed)] = 0.1
+    assert not detected.hidden(model, unsure, 0.5).any()
+    # an unsure knee alone is inferred between hip and ankle
+    knee = model.observed.index("left_knee")
+    unsure = sure.copy()
+    unsure[knee] = 0.2
+    assert detected.hidden(model, unsure, 0.5).tolist() == [j == knee for j in range(n)]
+
+
+@settings(max_examples=60, deadline=None)
+@given(st.sampled_from(["body25", "mediapipe_pose", "coco17", "taylor_human"]), st.data())
+def test_hidden_joints_always_leave_a_frame_the_core_can_solve(name, data):
+    model = load_model(name)
+    n = len(model.observed)
+    confidence = np.array(data.draw(st.lists(st.floats(0, 1), min_size=n, max_size=n)))
+    missing = detected.hidden(model, confidence, 0.5)
+    assert inferable(model, missing)
+    assert not (missing & (confidence >= 0.5)).any()            # a sure joint is never hidden
+    shown_unsure = confidence[~missing & (confidence < 0.5)]
+    hidden_unsure = confidence[missing]
+    if len(shown_unsure) and len(hidden_unsure):               # the surest unsure ones are shown first
+        assert shown_unsure.min() >= hidden_unsure.max()

@@ -425,7 +425,7 @@ def test_real_blender_detect_joints_in_a_window(runner, built_zip):
 
     xvfb = _xvfb(runner)
     (runner.outside / "gui_detect").mkdir()
-    photo = Path(detect_inputs(runner.outside / "gui_detect")["hopper"])
+    photo = Path(detect_inputs(runner.outside / "gui_detect")["camera"])
     shutil.copy(photo, runner.outside / "gui_detect" / photo.name)
     out = runner.run(xvfb + [runner.blender(), "--python", str(runner.inside / "gui_detect.py"), "--", str(built_zip),
                              str(runner.inside / "gui_detect"), str(runner.inside / "gui_detect" / photo.name)],
@@ -436,10 +436,11 @@ def test_real_blender_detect_joints_in_a_window(runner, built_zip):
     assert report["detect"] == ["FINISHED"] and report["create_rig"] == ["FINISHED"]
     fixture = json.loads((ROOT / "tests" / "core" / "data" / "blazepose_reference.json").read_text())
     names = __import__("core.keypoints.layouts", fromlist=["layout"]).layout("mediapipe_pose33").keypoints
-    hopper = dict(zip(names, fixture["photos"][0]["landmarks"]))
-    shoulders = [report["markers"][j] for j in ("left_shoulder", "right_shoulder")]
-    for marker, joint in zip(shoulders, ("left_shoulder", "right_shoulder")):
-        assert abs(marker[0] - hopper[joint][0]) < 0.5 and abs(marker[1] - hopper[joint][1]) < 0.5
+    (entry,) = [p for p in fixture["photos"] if p["path"].endswith("camera.png")]
+    landmarks = dict(zip(names, entry["landmarks"]))
+    for joint in ("left_shoulder", "right_shoulder", "left_hip", "right_hip", "nose"):
+        marker = report["markers"][joint]
+        assert abs(marker[0] - landmarks[joint][0]) < 0.5 and abs(marker[1] - landmarks[joint][1]) < 0.5, joint
     assert report["redraws"] >= 2                          # drawn after the last change, not slept on
     shot = runner.outside / "gui_detect" / "detect-joints.png"
     assert report["screenshot"].endswith("detect-joints.png"), report["screenshot"]
