@@ -151,6 +151,9 @@ def batch(args: argparse.Namespace, progress: Callable[[str, int, int], None]) -
         raise InputError("--map needs --rig ARMATURE: the armature the map drives")
     if args.photos is not None:
         from .bridge import detection
+        if args.format != "auto":
+            raise InputError(f"--format {args.format} names a keypoint file format: --photos detects the joints "
+                             "itself (MediaPipe's layout)")
         from .core.detect.command import parse_box
 
         box = parse_box(args.box)

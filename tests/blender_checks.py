@@ -431,6 +431,7 @@ def check_detect(r: dict, fixture: dict) -> None:
     assert code == 0, text
     assert "detected: 12 frames with a person" in text and "detected.bvh" in text
     for key, words in (("batch_single_image", "a single image"), ("batch_box_with_keypoints", "use it with --photos"),
-                       ("batch_bad_box", "give X0,Y0,X1,Y1")):
+                       ("batch_bad_box", "give X0,Y0,X1,Y1"),
+                       ("batch_format_with_photos", "--photos detects the joints itself")):
         code, text = r[key]
         assert code == 2 and words in text and "Traceback" not in text, (key, text)
