@@ -178,7 +178,8 @@ def place(context: bpy.types.Context, fig: Any, photo: bpy.types.Object, model: 
         if np.isnan(pixels[j, 0]):
             photo_io.remove_marker(photo, joint)
         else:
-            photo_io.set_marker(context, photo, joint, float(pixels[j, 0]), float(pixels[j, 1]))
+            photo_io.set_marker(context, photo, joint, float(pixels[j, 0]), float(pixels[j, 1]),
+                                confidence=float(np.nan_to_num(confidence[j])))
     figure.set_person_box(fig, (*pose.box, pose.score))
     return len(model.observed) - len(hidden), hidden
 

@@ -23,6 +23,8 @@ from mathutils import Matrix, Vector
 from ..core.camera import lens
 
 MARKER_KEY = "photo_pose_joint"
+#: A marker's custom property: the detector's confidence in it (Detect Joints; removed when placed otherwise).
+CONFIDENCE_KEY = "photo_pose_confidence"
 PHOTO_KEY = "photo_pose_photo"
 #: The camera sits this many photo sizes in front of the photo.
 CAMERA_DISTANCE = 10.0
@@ -118,9 +120,11 @@ def markers(photo: bpy.types.Object) -> dict[str, bpy.types.Object]:
     return {child[MARKER_KEY]: child for child in photo.children if MARKER_KEY in child}
 
 
-def set_marker(context: bpy.types.Context, photo: bpy.types.Object, joint: str, u: float, v: float
-               ) -> bpy.types.Object:
-    """Place (creating if needed) the marker of ``joint`` at pixel ``(u, v)``; it stays on the photo."""
+def set_marker(context: bpy.types.Context, photo: bpy.types.Object, joint: str, u: float, v: float,
+               confidence: float | None = None) -> bpy.types.Object:
+    """Place (creating if needed) the marker of ``joint`` at pixel ``(u, v)``; it stays on the photo.
+
+    ``confidence``: the detector's, kept as the marker's custom property (none when placed otherwise)."""
     marker = markers(photo).get(joint)
     if marker is None:
         marker = bpy.data.objects.new(f"{photo.name} {joint}", None)
@@ -132,6 +136,10 @@ def set_marker(context: bpy.types.Context, photo: bpy.types.Object, joint: str, 
         for collection in photo.users_collection:
             collection.objects.link(marker)
     marker.location = pixel_to_local(photo, u, v)
+    if confidence is None:
+        marker.pop(CONFIDENCE_KEY, None)
+    else:
+        marker[CONFIDENCE_KEY] = float(confidence)
     return marker
 
 

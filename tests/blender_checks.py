@@ -367,6 +367,10 @@ def check_detect(r: dict, fixture: dict) -> None:
     hopper = _landmarks(photos["grace_hopper.jpg"])
     assert len(r["hopper_markers"]) >= 7          # head and shoulders; the rest is out of the photo (hidden)
     assert _distances(r["hopper_markers"], hopper).max() < 0.5
+    visibility = dict(zip(core.keypoints.layouts.layout("mediapipe_pose33").keypoints,
+                          np.array(photos["grace_hopper.jpg"]["landmarks"])[:, 3]))
+    for joint, confidence in r["hopper_confidence"].items():   # each marker keeps the detector's confidence
+        assert confidence == pytest.approx(visibility[joint], abs=0.01) and confidence >= 0.5, joint
     landmarks = np.array(photos["grace_hopper.jpg"]["landmarks"])
     seen = landmarks[landmarks[:, 3] >= 0.5, :2]            # the person's box: the landmarks seen
     assert np.allclose(r["hopper_box"][:4], [*seen.min(axis=0), *seen.max(axis=0)], atol=0.5)

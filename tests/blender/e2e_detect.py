@@ -96,6 +96,7 @@ def write_png(path: str, pixels: np.ndarray, bits: int = 8) -> str:
 out["hopper_add"] = add(inputs["hopper"])
 out["hopper_detect"] = call(bpy.ops.photo_pose.detect_joints, min_confidence=0.5)
 out["hopper_markers"] = marker_pixels()
+out["hopper_confidence"] = {j: m.get(photo_io.CONFIDENCE_KEY) for j, m in photo_io.markers(fig().photo).items()}
 out["hopper_box"] = list(figure.person_box(fig()) or [])
 out["detect_undo_flag"] = "UNDO" in harness.submodule("operators.detect").PHOTOPOSE_OT_detect_joints.bl_options
 # a box away from the person: refused, nothing changes
