@@ -21,6 +21,8 @@ key                    what it holds
 ``detect_box``         the box (pixels x0, y0, x1, y1) the user drew to pick the person to detect
 ``person_box``         the last detected person's box and its score ``(x0, y0, x1, y1, score)``
 ``series_frames``      the keypoint series' frame numbers ``(F,)``
+``series_by_number``   1 when those numbers index the photo series (a detected one, where frames
+                       without a person are gaps), else the series' frames and photos pair in order
 ``series_pixels``      its pixels, ``(F, n_observed, 2)`` flattened, NaN for missing
 ``series_confidence``  its confidences ``(F, n_observed)`` flattened
 ``series_solved``      the frame numbers of the last series solve
@@ -57,6 +59,7 @@ PHOTO_LENS_NOTE = "photo_lens_note"
 DETECT_BOX = "detect_box"
 PERSON_BOX = "person_box"
 SERIES_FRAMES = "series_frames"
+SERIES_BY_NUMBER = "series_by_number"
 SERIES_PIXELS = "series_pixels"
 SERIES_CONFIDENCE = "series_confidence"
 NEAR_CONFIDENCE = "near_confidence"

@@ -28,11 +28,13 @@ from .figure import SERIES_PIXELS as PIXELS
 
 # ------------------------------------------------------------------ stored keypoints
 def install(context: bpy.types.Context, fig: Any, photo: bpy.types.Object, model: Model,
-            loaded: KeypointSeries, frame_start: int, frame_step: int) -> None:
+            loaded: KeypointSeries, frame_start: int, frame_step: int, by_number: bool = False) -> None:
     """Make ``loaded`` the figure's keypoint series: every check first, then the scene changes.
 
     Imported files and detected joints both come here: the series is stored, old flags and the last
     solve are forgotten, the scene's frame range follows the series and the markers show its first frame.
+    ``by_number``: the frame numbers are indices into the figure's photos (detected series: a photo
+    where nobody was found is a gap); otherwise there must be one keypoint frame per photo, in order.
     """
     width, height = photo_io.image_size(photo)
     if loaded.image_size is not None and tuple(loaded.image_size) != (width, height):
@@ -42,13 +44,17 @@ def install(context: bpy.types.Context, fig: Any, photo: bpy.types.Object, model
         raise InputError(f"keypoint frame {int(loaded.frames[-1])} ({loaded.sources[-1]}) is past the end of "
                          f"the movie '{photo.data.name}' ({photo.data.frame_duration} frames, numbered from 0)")
     photos = len(fig.photos)
-    if photos and photos != len(loaded):
+    if by_number and photos and not 0 <= int(loaded.frames[0]) <= int(loaded.frames[-1]) < photos:
+        raise InputError(f"keypoint frames {int(loaded.frames[0])}-{int(loaded.frames[-1])} are not photos of the "
+                         f"figure's series of {photos}")
+    if photos and not by_number and photos != len(loaded):
         raise InputError(f"the figure's photo series has {photos} photos but the keypoints have {len(loaded)} "
                          f"frames ({loaded.sources[0]} ... {loaded.sources[-1]}); import matching files")
     for f, number in enumerate(loaded.frames):
         single.check_on_photo(photo, model, loaded.points[f], f"frame {int(number)} ({loaded.sources[f]}): point")
     # Only now change the scene.
     store(fig, loaded, frame_start, frame_step)
+    fig[figure.SERIES_BY_NUMBER] = int(by_number)
     fig.flags.clear()
     figure.forget_solved(fig)
     figure.sync_segments(fig)
@@ -116,9 +122,11 @@ def show_frame(fig: Any, model: Model, frame: int) -> int | None:
         return None
     flat = fig[PIXELS]
     row = np.array(flat[i * n * 2:(i + 1) * n * 2], dtype=float).reshape(n, 2)
+    number = int(numbers[i])
     if frame - int(fig.series_start + (numbers[i] - numbers[0]) * fig.series_step) >= fig.series_step:
         row[:] = np.nan  # a gap in the keypoints: the markers hide, nothing is invented
-    _show_photo(fig, i, int(numbers[i]), frame)
+        number = int(numbers[0]) + (frame - int(fig.series_start)) // int(fig.series_step)  # its own photo
+    _show_photo(fig, i, number, frame)
     for joint, marker in photo_io.markers(photo).items():
         if joint not in model.observed:
             continue
@@ -141,7 +149,9 @@ def _show_photo(fig: Any, index: int, number: int, frame: int) -> None:
     photos = fig.photos
     if not len(photos) or fig.photo is None:
         return
-    item = photos[min(index, len(photos) - 1)]
+    if fig.get(figure.SERIES_BY_NUMBER):
+        index = number
+    item = photos[min(max(index, 0), len(photos) - 1)]
     if item.image is not None and fig.photo.data != item.image:
         fig.photo.data = item.image
 

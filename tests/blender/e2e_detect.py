@@ -166,6 +166,30 @@ out["series_joints"] = list(model.observed)
 out["series_pixels"] = np.nan_to_num(pixels, nan=-1.0).tolist()
 out["series_bake"] = call(bpy.ops.photo_pose.bake_series)
 
+# a series with nobody in one photo: that frame is a gap, the others keep their photos
+gap_dir = os.path.join(work, "gap")
+os.makedirs(gap_dir, exist_ok=True)
+for k, path in enumerate(inputs["walk"][:4]):
+    target = os.path.join(gap_dir, f"shot_{k}.png")
+    if k == 1:
+        write_png(target, np.zeros((480, 480, 3)))
+    else:
+        shutil.copy(path, target)
+bpy.ops.wm.read_homefile(use_empty=True)
+call(bpy.ops.photo_pose.add_photo, directory=gap_dir + os.sep,
+     files=[{"name": f"shot_{k}.png"} for k in range(4)])
+fig().model = MP_MODEL
+out["gap_detect"] = call(bpy.ops.photo_pose.detect_joints, scope="SERIES", smooth=False, min_confidence=0.0)
+numbers, _, _ = series_io.stored(fig(), model)
+out["gap_frames"] = numbers.tolist()
+shown = {}
+for frame in range(1, 5):
+    bpy.context.scene.frame_set(frame)
+    markers = photo_io.markers(fig().photo)
+    shown[frame] = [fig().photo.data.name, all(m.hide_viewport for m in markers.values())]
+out["gap_shown"] = shown
+out["gap_scene_range"] = [bpy.context.scene.frame_start, bpy.context.scene.frame_end]
+
 # ------------------------------------------------------------------ a movie (made here by Blender)
 bpy.ops.wm.read_homefile(use_empty=True)
 movie_scene = bpy.context.scene
