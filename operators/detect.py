@@ -76,12 +76,9 @@ class PHOTOPOSE_OT_detect_joints(bpy.types.Operator):
                               f"(person score {pose.score:.2f}){note}")
         return {"FINISHED"}
 
-    _first = None
-
     def _series_steps(self, context, fig):
         """Yields (done, total) after each frame; returns (entries, detector runs)."""
         figure.photo_of(fig)
-        self._first = context.scene.frame_start
         _, total = detection.series_sources(fig)
         tracker = tracking.Tracker(_box(fig, self.use_box), fps=float(context.scene.render.fps))
         frames, poses = [], []
@@ -98,9 +95,8 @@ class PHOTOPOSE_OT_detect_joints(bpy.types.Operator):
         photo = figure.photo_of(fig)
         model = figure.model_of(fig)
         loaded = detection.as_series(fig, model, entries, self.min_confidence)
-        # scene frames follow the photos: photo (or movie frame) n at the scene's start + n
-        start = context.scene.frame_start if self._first is None else self._first
-        series.install(context, fig, photo, model, loaded, start + int(loaded.frames[0]), 1, by_number=True)
+        # the first frame with a person at the scene's start (as an imported series); photos by number
+        series.install(context, fig, photo, model, loaded, context.scene.frame_start, 1, by_number=True)
         nobody = sum(not e["pose_landmarks"] for e in entries)
         for warning in loaded.warnings[:3]:
             self.report({"WARNING"}, warning)

@@ -419,6 +419,7 @@ def check_detect(r: dict, fixture: dict) -> None:
     # nobody in the second photo: a gap there (markers hidden), every other frame shows its own photo
     assert r["gap_detect"] == [["FINISHED"], ""] and r["gap_frames"] == [0, 2, 3]
     assert r["gap_scene_range"] == [1, 4]
+    assert r["gap_detect_again"] == [["FINISHED"], ""] and r["gap_scene_range_again"] == [1, 4]   # idempotent
     assert r["gap_shown"] == {"1": ["shot_0.png", False], "2": ["shot_1.png", True], "3": ["shot_2.png", False],
                               "4": ["shot_3.png", False]}
     # a movie made by Blender (H.264: chroma is subsampled, so pixels differ a little from the PNGs)

@@ -189,6 +189,8 @@ for frame in range(1, 5):
     shown[frame] = [fig().photo.data.name, all(m.hide_viewport for m in markers.values())]
 out["gap_shown"] = shown
 out["gap_scene_range"] = [bpy.context.scene.frame_start, bpy.context.scene.frame_end]
+out["gap_detect_again"] = call(bpy.ops.photo_pose.detect_joints, scope="SERIES", smooth=False, min_confidence=0.0)
+out["gap_scene_range_again"] = [bpy.context.scene.frame_start, bpy.context.scene.frame_end]
 
 # ------------------------------------------------------------------ a movie (made here by Blender)
 bpy.ops.wm.read_homefile(use_empty=True)
