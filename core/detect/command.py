@@ -4,12 +4,12 @@ from __future__ import annotations
 
 import argparse
 import os
-import re
 import sys
 import time
 
 from .. import jsonio
 from ..errors import InputError
+from ..keypoints import files
 from . import images, keypoints, tracking
 from .blazepose import detect
 
@@ -43,11 +43,6 @@ def inputs(paths: list[str]) -> list[str]:
     return out
 
 
-def _number(path: str, default: int) -> int:
-    match = re.search(r"(\d+)\D*$", os.path.basename(path))
-    return int(match.group(1)) if match else default
-
-
 def run(args: argparse.Namespace) -> dict:
     photos = inputs(args.inputs)
     out = os.path.abspath(args.out)
@@ -63,7 +58,7 @@ def run(args: argparse.Namespace) -> dict:
         if len(sizes) > 1:
             raise InputError(f"the photos have {len(sizes)} different sizes ({', '.join(f'{w}x{h}' for w, h in sorted(sizes))}): "
                              "one person is tracked through photos of one size; use --each for unrelated photos")
-    numbers = [_number(p, k) for k, p in enumerate(photos)]
+    numbers, _ = files.frame_numbers(photos)       # the keypoint importers' numbering: names' trailing numbers
     if len(set(numbers)) != len(numbers):
         numbers = list(range(len(photos)))
     tracker = None if args.each else tracking.Tracker(box, fps=args.fps)

@@ -15,6 +15,7 @@ import zlib
 import numpy as np
 
 from ..errors import InputError
+from ..keypoints import files
 
 PNG_SIGNATURE = b"\x89PNG\r\n\x1a\n"
 #: Largest photo accepted, in pixels (a 100-megapixel frame; the detector only sees 224 and 256 squares).
@@ -177,10 +178,11 @@ MOVIE_EXTENSIONS = (".mp4", ".mov", ".avi", ".mkv", ".webm", ".m4v", ".mpg", ".m
 
 
 def photos_in(folder: str) -> list[str]:
-    """The image files of ``folder`` in name order (a photo series), or an InputError naming it."""
+    """The image files of ``folder`` in natural order (``frame_2`` before ``frame_10``, as Add Photo and the
+    keypoint importers sort a series), or an InputError naming it."""
     if not os.path.isdir(folder):
         raise InputError(f"{folder}: no such folder")
-    names = sorted(n for n in os.listdir(folder) if n.lower().endswith(IMAGE_EXTENSIONS))
+    names = sorted((n for n in os.listdir(folder) if n.lower().endswith(IMAGE_EXTENSIONS)), key=files.natural_key)
     paths = [os.path.join(folder, n) for n in names if os.path.isfile(os.path.join(folder, n))]
     if not paths:
         raise InputError(f"{folder}: no photos in it (looked for {', '.join(IMAGE_EXTENSIONS)})")

@@ -350,6 +350,12 @@ def test_photos_in_lists_image_files_in_name_order(tmp_path):
         (tmp_path / name).write_bytes(b"x")
     (tmp_path / "e.png").mkdir()                                        # a folder, not a photo
     assert images.photos_in(str(tmp_path)) == [str(tmp_path / n) for n in ("a.JPG", "b.png", "d.tiff")]
+    series = tmp_path / "series"
+    series.mkdir()
+    for name in ("frame_10.png", "frame_2.png", "frame_1.png"):
+        (series / name).write_bytes(b"x")
+    # natural order, as Add Photo and the keypoint importers sort a series
+    assert images.photos_in(str(series)) == [str(series / n) for n in ("frame_1.png", "frame_2.png", "frame_10.png")]
     empty = tmp_path / "empty"
     empty.mkdir()
     (empty / "readme.txt").write_text("nothing")
