@@ -3,7 +3,6 @@
 
 from __future__ import annotations
 
-import time
 
 import bpy
 from bpy.props import BoolProperty, EnumProperty, FloatProperty, FloatVectorProperty
@@ -12,18 +11,14 @@ from ..bridge import detection, figure, series, single
 from ..bridge import photo as photo_io
 from ..core.detect import blazepose, keypoints as detected, tracking
 from ..core.errors import InputError, PhotoPoseError
-from .common import figure_ready, reports_errors
+from .common import TimedSteps, figure_ready, reports_errors
 from .place import pixel_under_mouse
-
-#: Seconds of detection per timer tick of the modal series detection.
-TICK = 0.05
-
 
 def _box(fig, use_box: bool):
     return figure.detect_box(fig) if use_box else None
 
 
-class PHOTOPOSE_OT_detect_joints(bpy.types.Operator):
+class PHOTOPOSE_OT_detect_joints(TimedSteps, bpy.types.Operator):
     """Find the person's joints with the built-in detector (BlazePose, offline) and place the
     markers there; joints it is unsure of stay hidden and are inferred. Whole Series tracks the
     person through every photo or movie frame (Esc cancels)"""
@@ -31,6 +26,7 @@ class PHOTOPOSE_OT_detect_joints(bpy.types.Operator):
     bl_idname = "photo_pose.detect_joints"
     bl_label = "Detect Joints"
     bl_options = {"REGISTER", "UNDO"}
+    cancelled_message = "joint detection cancelled: nothing was changed"
 
     scope: EnumProperty(name="Detect In", default="PHOTO",
                         items=[("PHOTO", "This Photo", "The photo shown now (a movie's current frame)"),
@@ -77,7 +73,7 @@ class PHOTOPOSE_OT_detect_joints(bpy.types.Operator):
         return {"FINISHED"}
 
     def _series_steps(self, context, fig):
-        """Yields (done, total) after each frame; returns (entries, detector runs)."""
+        """Yields (stage, done, total) after each frame; returns (entries, detector runs)."""
         figure.photo_of(fig)
         _, total = detection.series_sources(fig)
         tracker = tracking.Tracker(_box(fig, self.use_box), fps=float(context.scene.render.fps))
@@ -85,7 +81,7 @@ class PHOTOPOSE_OT_detect_joints(bpy.types.Operator):
         for number, name, pixels in detection.series_frames(fig):
             poses.append(tracker.step(pixels, name))
             frames.append((number, name, (pixels.shape[1], pixels.shape[0])))
-            yield len(poses), total
+            yield "detecting joints", len(poses), total
         if self.smooth:
             poses = tracking.smooth(poses, float(context.scene.render.fps))
         entries = [detected.frame_entry(n, name, size, pose) for (n, name, size), pose in zip(frames, poses)]
@@ -109,51 +105,14 @@ class PHOTOPOSE_OT_detect_joints(bpy.types.Operator):
         if self.scope != "SERIES" or context.window is None:
             return self.execute(context)
         try:
-            fig = figure.active(context.scene)
-            self._gen = self._series_steps(context, fig)
+            steps = self._series_steps(context, figure.active(context.scene))
         except PhotoPoseError as exc:
             self.report({"ERROR"}, str(exc))
             return {"CANCELLED"}
-        wm = context.window_manager
-        self._timer = wm.event_timer_add(0.01, window=context.window)
-        wm.progress_begin(0, 1000)
-        wm.modal_handler_add(self)
-        self._start = time.perf_counter()
-        return {"RUNNING_MODAL"}
+        return self.run_steps(context, steps)
 
-    def _end(self, context):
-        wm = context.window_manager
-        wm.event_timer_remove(self._timer)
-        wm.progress_end()
-        context.workspace.status_text_set(None)
-
-    def modal(self, context, event):
-        if event.type == "ESC":
-            self._gen.close()
-            self._end(context)
-            self.report({"WARNING"}, "joint detection cancelled: nothing was changed")
-            return {"CANCELLED"}
-        if event.type != "TIMER":
-            return {"PASS_THROUGH"}
-        deadline = time.perf_counter() + TICK
-        try:
-            while time.perf_counter() < deadline:
-                done, total = next(self._gen)
-        except StopIteration as stop:
-            self._end(context)
-            try:
-                return self._finish_series(context, figure.active(context.scene), *stop.value)
-            except PhotoPoseError as exc:
-                self.report({"ERROR"}, str(exc))
-                return {"CANCELLED"}
-        except PhotoPoseError as exc:
-            self._gen.close()
-            self._end(context)
-            self.report({"ERROR"}, str(exc))
-            return {"CANCELLED"}
-        context.window_manager.progress_update(int(1000 * done / max(total, 1)))
-        context.workspace.status_text_set(f"Photo Pose: detecting joints {done}/{total} — Esc to cancel")
-        return {"RUNNING_MODAL"}
+    def steps_done(self, context, value):
+        return self._finish_series(context, figure.active(context.scene), *value)
 
 
 class PHOTOPOSE_OT_pick_person(bpy.types.Operator):

@@ -11,23 +11,20 @@ from bpy_extras.io_utils import ExportHelper
 
 from ..bridge import anim, bake, export, figure, series, single
 from ..core.errors import InputError, PhotoPoseError
-from .common import figure_ready, figure_with, reports_errors
-
-#: Seconds of work per timer tick of the modal bake (the UI stays responsive between).
-TICK = 0.05
-
+from .common import TimedSteps, figure_ready, figure_with, reports_errors
 
 def _series_ready(cls, context) -> bool:
     return figure_with(cls, context, series.has_series, "Import keypoints for a series of frames first")
 
 
-class PHOTOPOSE_OT_bake_series(bpy.types.Operator):
+class PHOTOPOSE_OT_bake_series(TimedSteps, bpy.types.Operator):
     """Solve every frame of the series (near ends chosen jointly across frames) and key the rig.
     Esc cancels and leaves the scene as it was"""
 
     bl_idname = "photo_pose.bake_series"
     bl_label = "Solve & Bake Series"
     bl_options = {"REGISTER", "UNDO"}
+    cancelled_message = "series bake cancelled: nothing was changed"
 
     @classmethod
     def poll(cls, context):
@@ -57,52 +54,17 @@ class PHOTOPOSE_OT_bake_series(bpy.types.Operator):
             return self.execute(context)
         try:
             self._settings = bake.SeriesSettings.from_figure(figure.active(context.scene))
-            self._gen = bake.solve_steps(self._settings)
         except PhotoPoseError as exc:
             self.report({"ERROR"}, str(exc))
             return {"CANCELLED"}
         self._start = time.perf_counter()
-        wm = context.window_manager
-        self._timer = wm.event_timer_add(0.01, window=context.window)
-        wm.progress_begin(0, 1000)
-        wm.modal_handler_add(self)
-        return {"RUNNING_MODAL"}
+        return self.run_steps(context, bake.solve_steps(self._settings))
 
-    def _end(self, context):
-        wm = context.window_manager
-        wm.event_timer_remove(self._timer)
-        wm.progress_end()
-        context.workspace.status_text_set(None)
-
-    def modal(self, context, event):
-        if event.type == "ESC":
-            self._gen.close()
-            self._end(context)
-            self.report({"WARNING"}, "series bake cancelled: nothing was changed")
-            return {"CANCELLED"}
-        if event.type != "TIMER":
-            return {"PASS_THROUGH"}
-        deadline = time.perf_counter() + TICK
-        try:
-            while time.perf_counter() < deadline:
-                stage, done, total = next(self._gen)
-        except StopIteration as stop:
-            self._end(context)
-            fig = figure.active(context.scene)
-            try:
-                baked = bake.bake_solved(context, self._settings, stop.value, fig=fig)
-            except PhotoPoseError as exc:
-                self.report({"ERROR"}, str(exc))
-                return {"CANCELLED"}
-            self._summary(context, fig, stop.value, baked, time.perf_counter() - self._start)
-            return {"FINISHED"}
-        except PhotoPoseError as exc:
-            self._end(context)
-            self.report({"ERROR"}, str(exc))
-            return {"CANCELLED"}
-        context.window_manager.progress_update(int(1000 * done / max(total, 1)))
-        context.workspace.status_text_set(f"Photo Pose: {stage} {done}/{total} — Esc to cancel")
-        return {"RUNNING_MODAL"}
+    def steps_done(self, context, result):
+        fig = figure.active(context.scene)
+        baked = bake.bake_solved(context, self._settings, result, fig=fig)
+        self._summary(context, fig, result, baked, time.perf_counter() - self._start)
+        return {"FINISHED"}
 
 
 class PHOTOPOSE_OT_import_tracks(bpy.types.Operator):
