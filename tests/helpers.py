@@ -44,6 +44,22 @@ from core.solve import solver  # noqa: E402
 #: Hypothesis settings for the tests here (no global profile: other test files keep theirs).
 QUIET = [HealthCheck.too_slow, HealthCheck.data_too_large, HealthCheck.filter_too_much]
 
+#: Hypothesis profiles, loaded before any test module builds its settings (conftest imports this
+#: module first), so every ``@given`` inherits them:
+#:
+#: * ``ci`` (under ``CI=true``): derandomized -- each test draws the same examples on every run
+#:   (a seed from the test's own source), no example database -- so a CI failure reproduces
+#:   with the same command; the falsifying example is printed with its ``@reproduce_failure``
+#:   blob;
+#: * ``dev`` (otherwise): random examples, the local example database (``.hypothesis/``, ignored
+#:   by git) replays past failures first; failures print the same blob.
+#:
+#: ``HYPOTHESIS_PROFILE=ci`` reproduces CI's examples locally.
+settings.register_profile("ci", derandomize=True, database=None, print_blob=True)
+settings.register_profile("dev", print_blob=True)
+settings.load_profile(os.environ.get("HYPOTHESIS_PROFILE")
+                      or ("ci" if os.environ.get("CI", "").strip().lower() in ("1", "true", "yes") else "dev"))
+
 
 #: PHOTO_POSE_SOAK=20 multiplies every example count (a long soak run; the default keeps
 #: the property tests of this directory well under a minute).

@@ -25,8 +25,8 @@ SAMPLE = ROOT / "samples" / "taylor_pose.json"
 
 def test_both_blender_builds_are_configured():
     # the suite must exercise the oldest (4.2 LTS), 4.5 LTS (slotted actions) and the newest (5.0) bpy
-    if not PYTHONS:
-        pytest.skip("PHOTOPOSE_BPY_PYTHONS not set: run the suite with tools/test.sh")
+    # a guard: it fails (never skips) when the venvs are not configured, or the whole tier did not run
+    assert PYTHONS, "PHOTOPOSE_BPY_PYTHONS not set: the bpy tier did not run; run the suite with tools/test.sh"
     versions = sorted(Path(p).parent.parent.name for p in PYTHONS)
     assert versions == [".venv-bpy-4.2.0", ".venv-bpy-4.5.15", ".venv-bpy-5.0.1"]
 

@@ -1,5 +1,5 @@
 """The extension in real Blender binaries, each in a cached debootstrap root
-(``tools/blender_root.sh``), or the one binary named by ``$BLENDER`` instead of both:
+(``tools/blender_root.sh``), and the binary named by ``$BLENDER`` (``local``) besides them:
 
 * ``trixie``: Debian trixie's Blender 4.3.2 (required: its failure fails the suite);
 * ``sid``: Debian sid's Blender 5.2.2 LTS, with numpy 2.x and Python 3.14 (optional: when sid's
@@ -32,8 +32,9 @@ In each:
 
 Every Blender runs in its own session (process group); whatever is left of it (Blender, Xvfb,
 the driver) is killed by id when the run ends, and the root's mounts are undone, even when a
-step fails.  Without root (for the debootstrap roots) and without ``$BLENDER`` this stage is
-skipped, saying so loudly.
+step fails.  Without root (for the debootstrap roots) the Debian targets are skipped, saying so
+loudly; under ``CI=true`` that skip is a failure (``tests/conftest.py``), as is a window test
+skipped for want of a virtual screen.
 """
 
 from __future__ import annotations
@@ -61,7 +62,9 @@ from helpers import ROOT
 SAMPLE = ROOT / "samples" / "taylor_pose.json"
 WALK = ROOT / "samples" / "walk"                    # 48 OpenPose BODY_25 frames
 LOCAL = os.environ.get("BLENDER")
-TARGETS = ["local"] if LOCAL else ["trixie", "sid"]
+# $BLENDER adds a local binary; the Debian roots always run too (trixie is required: under CI=true
+# its skip -- not root -- is a failure, tests/conftest.py)
+TARGETS = (["local"] if LOCAL else []) + ["trixie", "sid"]
 OPTIONAL = {"sid"}          # may be uninstallable on a given day; trixie may not
 SCRIPTS = ("e2e_single_photo.py", "e2e_installed.py", "e2e_bonemap.py", "gui_undo.py", "fake_layout.py",
            "gui_clicks.py", "gui_locate.py", "gui_drive.py", "gui_clicks.sh", "check_batch_blend.py",
@@ -200,9 +203,9 @@ class Runner:
 
 @pytest.fixture(scope="module", params=TARGETS)
 def runner(request):
-    if not LOCAL and os.geteuid() != 0:
-        message = ("REAL-BLENDER STAGE SKIPPED: not root (the Debian roots need debootstrap and chroot) "
-                   "and $BLENDER names no local Blender")
+    if request.param != "local" and os.geteuid() != 0:
+        message = (f"REAL BLENDER '{request.param}' SKIPPED: not root (the Debian roots need debootstrap "
+                   "and chroot)")
         loud(request, message)
         pytest.skip(message)
     r = Runner(request.param)
