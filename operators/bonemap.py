@@ -80,6 +80,7 @@ class PHOTOPOSE_OT_save_map(bpy.types.Operator):
 
     bl_idname = "photo_pose.save_map"
     bl_label = "Save Bone Map"
+    bl_options = {"REGISTER"}           # writes a preset file; the scene is unchanged (nothing to undo)
 
     name: StringProperty(name="Name", default="my_rig", description="Preset name (the file is NAME.json)")
 

@@ -2,6 +2,13 @@
 
 bpy as a module has no window, so ``ed.undo`` cannot run there.  Prints ``RESULT {json}``
 and quits.  ``blender --python gui_undo.py -- EXTENSION.zip WORK_DIR SAMPLE.json``
+
+Every operator is called the way a button or menu calls it: ``op('EXEC_DEFAULT', True, ...)``,
+whose second argument is Blender's ``undo`` (a plain script call ``op()`` suppresses undo steps).
+Blender then pushes an undo step only for an operator whose ``bl_options`` has ``UNDO``; the test
+never pushes one itself, so an operator that lost its flag makes Ctrl+Z undo the step before.
+The *s* field is changed the way the sidebar changes it: a property set through the UI pushes a
+step; here ``ed.undo_push`` stands in for that (a property has no flag of its own to test).
 """
 
 from __future__ import annotations
@@ -29,40 +36,44 @@ def pose():
     return [tuple(round(c, 9) for c in b.rotation_quaternion) for b in figure().rig.pose.bones]
 
 
+def call(op, **kwargs) -> list[str]:
+    """Run ``op`` as the UI does: EXEC_DEFAULT with undo (Blender pushes the step if it has UNDO)."""
+    return sorted(op("EXEC_DEFAULT", True, **kwargs))
+
+
 def steps():
     try:
         doc = json.load(open(sample))
         path = harness.make_photo(os.path.join(work, "photo.png"), *doc["image_size"])
-        for op, kwargs in ((bpy.ops.photo_pose.add_photo, {"filepath": path}),
-                           (bpy.ops.photo_pose.import_keypoints, {"filepath": sample}),
-                           (bpy.ops.photo_pose.create_rig, {})):
-            op(**kwargs)
-            bpy.ops.ed.undo_push(message=op.idname())   # what the UI does after each operator
+        out["setup"] = [call(bpy.ops.photo_pose.add_photo, filepath=path),
+                        call(bpy.ops.photo_pose.import_keypoints, filepath=sample),
+                        call(bpy.ops.photo_pose.create_rig)]
         near, rotations = [i.near_b for i in figure().segments], pose()
-        bpy.ops.photo_pose.flip_near_end(segment="left_forearm")
-        bpy.ops.ed.undo_push(message="flip")
+        out["flip"] = call(bpy.ops.photo_pose.flip_near_end, segment="left_forearm")
         out["flip_changed"] = [i.near_b for i in figure().segments] != near and pose() != rotations
+        bpy.ops.ed.undo()                             # Ctrl+Z: the flip's own step, not the rig's
+        out["undo_restored"] = ([i.near_b for i in figure().segments] == near and figure().rig is not None
+                                and pose() == rotations)
+        bpy.ops.ed.redo()                             # Shift+Ctrl+Z: the flip again
+        out["redo_flipped"] = [i.near_b for i in figure().segments] != near and pose() != rotations
         bpy.ops.ed.undo()
-        out["undo_restored"] = [i.near_b for i in figure().segments] == near and pose() == rotations
         s = figure().s
         figure().s = 1.5 * s
-        bpy.ops.ed.undo_push(message="s")
+        bpy.ops.ed.undo_push(message="s")             # what the sidebar does after a field edit
         bpy.ops.ed.undo()
         out["undo_s"] = abs(figure().s - s) < 1e-9 and pose() == rotations
         # a bone map: auto-map, then a flip through the map; undo restores the pose, then the map
-        bpy.ops.photo_pose.auto_map()
-        bpy.ops.ed.undo_push(message="auto_map")
+        out["auto_map"] = call(bpy.ops.photo_pose.auto_map)
         mapped = [(i.segment, i.bone) for i in figure().bone_map]
         # every part has a bone on the humanoid but the girdles (only reference directions)
         out["auto_mapped"] = bool(mapped) and all(bone for part, bone in mapped if not part.endswith("_girdle"))
         mapped_pose = pose()
-        bpy.ops.photo_pose.flip_near_end(segment="left_forearm")
-        bpy.ops.ed.undo_push(message="flip mapped")
+        call(bpy.ops.photo_pose.flip_near_end, segment="left_forearm")
         out["mapped_flip_changed"] = pose() != mapped_pose
         bpy.ops.ed.undo()
         out["mapped_undo_restored"] = pose() == mapped_pose and [(i.segment, i.bone) for i in figure().bone_map] == mapped
         bpy.ops.ed.undo()
-        out["map_undone"] = not any(i.bone for i in figure().bone_map)
+        out["map_undone"] = not any(i.bone for i in figure().bone_map) and figure().rig is not None
     except Exception:  # noqa: BLE001 - reported to the test
         out["error"] = traceback.format_exc()
     print("RESULT " + json.dumps(out), flush=True)

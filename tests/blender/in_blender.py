@@ -67,6 +67,10 @@ for name in dir(bpy.ops.photo_pose):
             outcome = [f"{type(exc).__name__}: {exc}"]
     empty[name] = outcome
 report["empty_scene"] = empty
+# Each operator's bl_options, from the classes the extension registers: the test checks that every
+# operator that changes the scene has UNDO (Blender pushes an undo step only for those).
+operator_classes = importlib.import_module(MODULE + ".operators").classes
+report["operator_options"] = {cls.bl_idname: sorted(getattr(cls, "bl_options", ())) for cls in operator_classes}
 
 # Disable, enable, disable: nothing may stay behind.
 overlay = importlib.import_module(MODULE + ".overlay")

@@ -21,6 +21,12 @@ import core
 from core.solve.reconstruct import parse_points, reconstruct
 
 SAMPLE = ROOT / "samples" / "taylor_pose.json"
+#: The operators without UNDO, and why (every other operator must have it)
+CHANGES_NOTHING_UNDOABLE = {
+    "photo_pose.jump_to_flag": "it only sets the current frame, which Blender's undo never restores",
+    "photo_pose.export_animation": "it writes a file and leaves the scene as it was",
+    "photo_pose.save_map": "it writes a preset file and leaves the scene as it was",
+}
 
 
 def test_both_blender_builds_are_configured():
@@ -52,6 +58,15 @@ def test_installed_extension_runs_its_core_and_unregisters_cleanly(python, exten
     assert len(report["empty_scene"]) == 26               # every operator the extension has
     for name, outcome in report["empty_scene"].items():   # nothing to act on: unavailable or an error
         assert outcome in (["poll"], ["ERROR"], ["CANCELLED"]), (name, outcome)
+    # every operator that changes the scene has UNDO: without it Blender pushes no undo step, and
+    # Ctrl+Z then undoes the step before (the real-window undo test drives them as the UI does)
+    options = report["operator_options"]
+    assert sorted(n.split(".")[1] for n in options) == sorted(report["empty_scene"])
+    for name, flags in options.items():
+        if name in CHANGES_NOTHING_UNDOABLE:
+            assert "UNDO" not in flags, (name, CHANGES_NOTHING_UNDOABLE[name])
+        else:
+            assert "UNDO" in flags and "REGISTER" in flags, (name, flags)
 
     doc = json.loads(SAMPLE.read_text())
     model = core.load_model(doc["model"])

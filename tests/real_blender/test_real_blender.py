@@ -415,7 +415,11 @@ def test_real_blender_window_undo(runner, built_zip):
     report = _result(out)
     assert "error" not in report, report.get("error")
     assert report["install"] == ["FINISHED"]
-    assert report["flip_changed"] and report["undo_restored"] and report["undo_s"]
+    # operators called as the UI calls them, no undo step pushed by the test: each Ctrl+Z undoes
+    # exactly that operator's step, so an operator without UNDO fails here
+    assert report["setup"] == [["FINISHED"]] * 3 and report["flip"] == ["FINISHED"]
+    assert report["flip_changed"] and report["undo_restored"] and report["redo_flipped"] and report["undo_s"]
+    assert report["auto_map"] == ["FINISHED"]
     # a bone map (auto-map on the generated rig), a flip through it, undone step by step
     assert report["auto_mapped"] and report["mapped_flip_changed"]
     assert report["mapped_undo_restored"] and report["map_undone"]
