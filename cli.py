@@ -119,6 +119,11 @@ class Progress:
               file=self.stream, flush=True)
 
 
+#: the batch's option for each bake setting (its messages name them)
+OPTION_NAMES = {"smooth": "--smooth", "frame_start": "--frame-start", "frame_step": "--step",
+                "height_m": "--height", "continuity": "--continuity"}
+
+
 def batch(args: argparse.Namespace, progress: Callable[[str, int, int], None]) -> dict:
     """Run the batch; ``progress`` may raise ``KeyboardInterrupt`` to cancel (nothing is written)."""
     import bpy
@@ -130,10 +135,8 @@ def batch(args: argparse.Namespace, progress: Callable[[str, int, int], None]) -
 
     start = time.perf_counter()
     out, bvh, fbx = _output(args.out, "--out"), _output(args.bvh, "--bvh"), _output(args.fbx, "--fbx")
-    if args.step < 1:
-        raise InputError(f"--step {args.step}: must be at least 1")
-    if not (args.height > 0 and np.isfinite(args.height)):
-        raise InputError(f"--height {args.height}: must be a positive number of metres")
+    bake.check_options(OPTION_NAMES, smooth=args.smooth, frame_start=args.frame_start, frame_step=args.step,
+                       height_m=args.height, continuity=args.continuity)
     if args.fps is not None and not 1 <= args.fps <= 1000:
         raise InputError(f"--fps {args.fps}: must be between 1 and 1000")
     person = int(args.person) if args.person.isdigit() else args.person
@@ -187,6 +190,7 @@ def batch(args: argparse.Namespace, progress: Callable[[str, int, int], None]) -
                                    frame_start=args.frame_start, frame_step=args.step, height_m=height,
                                    rig_name="PhotoPoseRig", bone_map=bone_map, focal=focal,
                                    principal=principal, lengths=args.lengths)
+    settings.check(OPTION_NAMES)          # the last scene frame within Blender's range
     lengths_note = bake.lengths_model(settings)[1]
     # Everything is solved before the scene changes and files are written.
     result, baked = bake.solve_and_bake(bpy.context, settings, progress, rig=rig)

@@ -33,6 +33,48 @@ from . import series
 from . import single
 
 
+# ------------------------------------------------------------------ checks
+#: Blender's frame range for a scene (``MINFRAME``/``MAXFRAME``): keys beyond it cannot be shown
+MIN_FRAME, MAX_FRAME = 0, 1048574
+#: the largest Gaussian smoothing, frames of sigma (its kernel is 6 sigma long)
+MAX_SMOOTH = 1000.0
+#: a figure's real height, metres (a generated rig's size; a mapped character's height)
+HEIGHT_RANGE = (0.01, 1000.0)
+#: the largest continuity weight (x CONTINUITY_WEIGHT); beyond it the photos no longer count
+MAX_CONTINUITY = 1000.0
+#: what the panel calls each option (the batch passes its own option names)
+LABELS = {"smooth": "Smoothing", "frame_start": "Start Frame", "frame_step": "Frame Step",
+          "height_m": "Height", "continuity": "Continuity"}
+
+
+def _number(value: Any) -> float | None:
+    if isinstance(value, bool) or not isinstance(value, (int, float, np.integer, np.floating)):
+        return None
+    return float(value)
+
+
+def check_options(labels: Mapping[str, str] = LABELS, **options: Any) -> None:
+    """Refuse bake options out of range, naming the option as ``labels`` says, before anything
+    changes: ``smooth``, ``frame_start``, ``frame_step``, ``height_m``, ``continuity`` (each optional)."""
+    def bad(name: str, why: str) -> InputError:
+        return InputError(f"{labels.get(name, name)} {options[name]!r}: {why}")
+
+    for name, value in options.items():
+        number = _number(value)
+        if name == "smooth" and not (number is not None and 0.0 <= number <= MAX_SMOOTH):
+            raise bad(name, f"must be a number of frames from 0 to {MAX_SMOOTH:g}")
+        if name == "continuity" and not (number is not None and 0.0 <= number <= MAX_CONTINUITY):
+            raise bad(name, f"must be a weight from 0 to {MAX_CONTINUITY:g}")
+        if name == "height_m" and not (number is not None and HEIGHT_RANGE[0] <= number <= HEIGHT_RANGE[1]):
+            raise bad(name, f"must be a height from {HEIGHT_RANGE[0]:g} to {HEIGHT_RANGE[1]:g} metres")
+        if name in ("frame_start", "frame_step") and (number is None or number != int(number)):
+            raise bad(name, "must be a whole number of frames")
+        if name == "frame_start" and not MIN_FRAME <= number <= MAX_FRAME:
+            raise bad(name, f"must be a scene frame from {MIN_FRAME} to {MAX_FRAME} (Blender's range)")
+        if name == "frame_step" and not 1 <= number <= MAX_FRAME:
+            raise bad(name, f"must be from 1 to {MAX_FRAME} scene frames per keypoint frame")
+
+
 # ------------------------------------------------------------------ world targets
 @dataclass(frozen=True)
 class Stage:
@@ -220,6 +262,20 @@ class SeriesSettings:
                    near_overrides=near, s_overrides=s_over, focal=focal, principal=principal,
                    lengths=fig.series_lengths.lower())
 
+    def check(self, labels: Mapping[str, str] = LABELS) -> None:
+        """Refuse settings the bake cannot honour (:func:`check_options`; the series' last scene
+        frame within Blender's range), naming the option, before the scene changes."""
+        check_options(labels, smooth=self.smooth, frame_start=self.frame_start, frame_step=self.frame_step,
+                      height_m=self.height_m, continuity=self.continuity)
+        if len(self.numbers):
+            span = int(self.numbers[-1]) - int(self.numbers[0])
+            last = int(self.frame_start) + span * int(self.frame_step)
+            if last > MAX_FRAME:
+                raise InputError(f"{labels.get('frame_step', 'frame_step')} {self.frame_step}, "
+                                 f"{labels.get('frame_start', 'frame_start')} {self.frame_start}: the series' "
+                                 f"last keypoint frame ({int(self.numbers[-1])}) would be keyed at scene frame "
+                                 f"{last}, beyond Blender's last frame {MAX_FRAME}")
+
     def scene_frames(self, numbers: np.ndarray) -> np.ndarray:
         """Scene frames of solved keypoint frame ``numbers``: the first of them at ``frame_start``.
         (As before this layout change: when the series' first frame is skipped, its keys start at
@@ -232,6 +288,7 @@ def solve_steps(settings: SeriesSettings) -> Iterator[tuple[str, int, int]]:
     """Generator: solve the series (yields progress) and return the core's :class:`Series`, its
     model carrying the lengths in use (:func:`lengths_model`).  Nothing in the scene changes.  A
     point without a position has no confidence."""
+    settings.check()
     confidence = np.where(np.isnan(settings.pixels[..., 0]), np.nan, settings.confidence)
     model, _ = lengths_model(settings)
     return (yield from core_series.steps(model, settings.pixels, settings.numbers,
@@ -277,6 +334,7 @@ def bake_solved(context: bpy.types.Context, settings: SeriesSettings, result: Se
     and camera are refitted), the figure's rig is used or made, and the per-frame choices and flags
     are kept on the figure.  Without one (the batch) the camera looks along +Y and the rig stands
     ``height_m`` tall with its first frame's root over the origin."""
+    settings.check()                      # before the rig is made or anything is keyed
     model = settings.model
     if fig is not None:
         rig = fig.rig if fig.rig is not None and fig.rig.name in context.scene.objects else None

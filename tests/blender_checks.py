@@ -143,6 +143,14 @@ def check_series(r: dict) -> None:
     assert "nowhere" in bad["missing"][1] and "'octopus'" in bad["bad_model"][1]
     assert "--rig Nope" in bad["bad_rig"][1] and "--out" in bad["bad_out"][1]
     assert "--frobnicate" in bad["bad_option"][1] and "below s_min" in bad["bad_scale"][1]
+    # refused options with --out, --bvh and --fbx all given, over existing files: exit 2 with one
+    # error line naming the option, every output byte-identical, nothing new, the scene as it was
+    assert len(r["refused"]) >= 18
+    for name, case in r["refused"].items():
+        assert case["code"] == 2, (name, case)
+        assert len(case["lines"]) == 1 and case["lines"][0].startswith("photo_pose: error:"), (name, case)
+        assert case["names"] in case["lines"][0], (name, case)
+        assert case["files_unchanged"] and case["scene_unchanged"], (name, case)
     assert r["skip_code"] == 0 and "skipped" in r["skip_stderr"] and "walk_000000000001" in r["skip_stderr"]
     assert r["rebaked_range"] == [1.0, 3.0] and r["keys_kept_outside_range"]
     assert r["cancel_code"] == 130 and "nothing was written" in r["cancel_message"]

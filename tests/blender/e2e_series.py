@@ -256,6 +256,65 @@ report["keys_kept_outside_range"] = all(
     [f for f in keys_before[c] if f > 3] == [f for f in keys_after_skip[c] if f > 3] for c in keys_before)
 
 
+# ------------------------------------------------- refused options, every output requested: no side effect
+def full_state() -> dict:
+    """What a refused batch must leave exactly as it was: objects (with their transforms), actions,
+    every rig's keys, the scene's frames and rate, and the counts of Blender's data."""
+    scene = bpy.context.scene
+    return {"objects": {o.name: [round(v, 9) for row in o.matrix_world for v in row] for o in bpy.data.objects},
+            "actions": sorted(a.name for a in bpy.data.actions),
+            "keys": {o.name: keys_of(o) for o in bpy.data.objects if o.type == "ARMATURE"},
+            "scene": [scene.frame_start, scene.frame_end, scene.frame_current, scene.render.fps],
+            "data": {name: len(getattr(bpy.data, name)) for name in
+                     ("objects", "armatures", "actions", "images", "cameras", "meshes", "collections", "scenes")}}
+
+
+def folder_state(folder: str) -> dict:
+    return {name: open(os.path.join(folder, name), "rb").read() for name in sorted(os.listdir(folder))}
+
+
+refused_dir = os.path.join(out_dir, "refused")
+os.makedirs(refused_dir, exist_ok=True)
+outputs = {"--out": os.path.join(refused_dir, "walk.blend"), "--bvh": os.path.join(refused_dir, "walk.bvh"),
+           "--fbx": os.path.join(refused_dir, "walk.fbx")}
+for flag, path in outputs.items():
+    with open(path, "wb") as f:
+        f.write(f"the user's earlier {flag} file\n".encode())
+every_output = [arg for flag, path in outputs.items() for arg in (flag, path)]
+refusals = {   # name -> (extra options, the option the one error line must name)
+    "step_zero": (["--step", "0"], "--step"),
+    "step_huge": (["--step", "1000000000"], "--step"),
+    "frame_start_huge": (["--frame-start", "99999999999"], "--frame-start"),
+    "frame_start_negative": (["--frame-start", "-5"], "--frame-start"),
+    "height_negative": (["--height", "-1"], "--height"),
+    "height_nan": (["--height", "nan"], "--height"),
+    "height_huge": (["--height", "1e300"], "--height"),
+    "height_tiny": (["--height", "1e-300"], "--height"),
+    "smooth_nan": (["--smooth", "nan"], "--smooth"),
+    "smooth_negative": (["--smooth", "-1"], "--smooth"),
+    "smooth_huge": (["--smooth", "1e300"], "--smooth"),
+    "continuity_nan": (["--continuity", "nan"], "--continuity"),
+    "fps_zero": (["--fps", "0"], "--fps"),
+    "scale_below_s_min": (["--scale", "0.001"], "below s_min"),
+    "map_without_rig": (["--map", "auto"], "--map"),
+    "box_without_photos": (["--box", "1,2,3,4"], "--box"),
+    "lens_unknown": (["--lens", "wide"], "--lens"),
+    "focal_zero": (["--focal", "0"], "--focal"),
+}
+state_before, files_before = full_state(), folder_state(refused_dir)
+report["refused"] = {}
+for name, (extra, names) in refusals.items():
+    err = io.StringIO()
+    with contextlib.redirect_stderr(err), contextlib.redirect_stdout(io.StringIO()):
+        status = cli.main(["batch", "--keypoints", sample_dir, "--model", "taylor_human", "--quiet"]
+                          + every_output + extra)
+    lines = err.getvalue().strip().splitlines()
+    report["refused"][name] = {
+        "code": status, "names": names, "lines": lines[-3:],
+        "files_unchanged": folder_state(refused_dir) == files_before,   # byte-identical, nothing new
+        "scene_unchanged": full_state() == state_before}
+
+
 def cancel(stage, done, total):
     if stage == "near ends":
         raise KeyboardInterrupt
