@@ -122,15 +122,19 @@ def perspective_error(trial: Trial) -> float:
     return _best(error, start, 5 * low)
 
 
+def cell(i: int, j: int, trials: int = 100, seed: int = 0, perspective_solver: bool = False) -> float:
+    """One cell of :func:`table1`: noise ``NOISE_VALUES[i]``, ``Z0_VALUES[j]``.  Each cell draws its
+    trials from its own generator (seeded by ``seed`` and the cell), so any cell can be recomputed
+    alone and equals the table's."""
+    rng = np.random.default_rng([seed, i, j])
+    measure = perspective_error if perspective_solver else orthographic_error
+    return float(np.mean([measure(make_trial(rng, Z0_VALUES[j], NOISE_VALUES[i])) for _ in range(trials)]))
+
+
 def table1(trials: int = 100, seed: int = 0, perspective_solver: bool = False) -> np.ndarray:
     """Mean error per cell, rows = noise levels, columns = Z0 values."""
-    rng = np.random.default_rng(seed)
-    out = np.zeros((len(NOISE_VALUES), len(Z0_VALUES)))
-    measure = perspective_error if perspective_solver else orthographic_error
-    for i, noise in enumerate(NOISE_VALUES):
-        for j, z0 in enumerate(Z0_VALUES):
-            out[i, j] = np.mean([measure(make_trial(rng, z0, noise)) for _ in range(trials)])
-    return out
+    return np.array([[cell(i, j, trials, seed, perspective_solver) for j in range(len(Z0_VALUES))]
+                     for i in range(len(NOISE_VALUES))])
 
 
 def format_table(ours: np.ndarray, title: str) -> str:
