@@ -102,6 +102,11 @@ def check_single_photo(r: dict) -> None:
     assert animal["reprojection_px"] < 0.5, animal
 
 
+#: The walk sample's accuracy through the batch's pipeline, measured (tests/blender/e2e_series.py)
+WALK_RMS_CM = 11.871
+WALK_NEAR_ACCURACY = 406 / 528
+
+
 def check_series(r: dict) -> None:
     """The assertions on ``tests/blender/e2e_series.py``'s report (any Blender build)."""
     assert r["batch_code"] == 0 and r["batch_files"] == [True, True, True]
@@ -114,7 +119,9 @@ def check_series(r: dict) -> None:
     assert r["curves"] == HUMANOID_CURVES
     assert r["keys_per_curve"] == [48] and r["key_frames"] == [1.0, 48.0] and r["fps"] == 24
     assert r["direction_error_deg"] < 0.05          # float32 keys; the solve itself is exact
-    assert r["worst_quaternion_dot"] >= 0.0         # sign-continuous
+    # sign-continuous and smooth: a walk turns no bone by more than ~55 degrees between frames
+    # (measured worst dot 0.889); a sign fix that flips every other key gives about -0.9
+    assert r["worst_quaternion_dot"] > 0.85, r["worst_quaternion_dot"]
     assert r["bvh_frames"] == 48 and r["bvh_vs_rig_deg"] < 0.05   # the BVH carries the rig's motion
     # a conventional hierarchy for retargeting: one root at the hips, position channels there only
     assert r["bvh_root"] == "hips" and r["bvh_roots"] == 1 and r["bvh_position_channels"] == ["hips"]
@@ -127,7 +134,11 @@ def check_series(r: dict) -> None:
                           ("left_toes", "left_foot"), ("right_toes", "right_foot")):
         assert parents[child] == parent, (child, parents.get(child))
     assert r["inferred"] == ["left_elbow"]          # the sample's one undetected keypoint
-    assert r["rms_cm"] < 12.0 and r["near_accuracy"] > 0.6
+    # the walk's accuracy against its truth, as measured (bpy 4.2/4.5/5.0.1, numpy 1.26.4: 11.87 cm,
+    # 76.9% of 528 segment-frames): a change of the solve, the prior or the pipeline moves them; if
+    # it is an improvement, measure again and update these figures
+    assert r["rms_cm"] == pytest.approx(WALK_RMS_CM, abs=0.05), r["rms_cm"]
+    assert r["near_accuracy"] == pytest.approx(WALK_NEAR_ACCURACY, abs=1.5 / 528), r["near_accuracy"]
     v = r["variants"]
     assert all(x["code"] == 0 for x in v.values())
     free, ground, fixed, smooth = (np.array(v[k]["root"]) for k in ("free", "ground", "fixed", "smooth"))
@@ -192,21 +203,34 @@ def check_series(r: dict) -> None:
 # ------------------------------------------------------------------ tests/blender/e2e_bonemap.py
 LIMBS = {"left_forearm", "left_upper_arm", "right_forearm", "right_upper_arm", "left_thigh", "left_foreleg",
          "right_thigh", "right_foreleg", "spine"}
-LIMB_BONES = {
-    "rigify_metarig": {"left_forearm": "forearm.L", "left_upper_arm": "upper_arm.L", "right_forearm": "forearm.R",
-                       "right_upper_arm": "upper_arm.R", "left_thigh": "thigh.L", "left_foreleg": "shin.L",
-                       "right_thigh": "thigh.R", "right_foreleg": "shin.R", "spine": "spine.001"},
-    "rigify_generated": {"left_forearm": "forearm_fk.L", "left_upper_arm": "upper_arm_fk.L",
-                         "right_forearm": "forearm_fk.R", "right_upper_arm": "upper_arm_fk.R",
-                         "left_thigh": "thigh_fk.L", "left_foreleg": "shin_fk.L", "right_thigh": "thigh_fk.R",
-                         "right_foreleg": "shin_fk.R", "spine": "spine_fk.002"},
-    "mixamo": {"left_forearm": "mixamorig:LeftForeArm", "left_upper_arm": "mixamorig:LeftArm",
-               "right_forearm": "mixamorig:RightForeArm", "right_upper_arm": "mixamorig:RightArm",
-               "left_thigh": "mixamorig:LeftUpLeg", "left_foreleg": "mixamorig:LeftLeg",
-               "right_thigh": "mixamorig:RightUpLeg", "right_foreleg": "mixamorig:RightLeg",
-               "spine": "mixamorig:Spine"},
-    "generated": {s: s for s in LIMBS},
+def _sided(template: dict[str, str], left: str, right: str) -> dict[str, str]:
+    """``{part: bone}`` for both sides from ``{part without side: bone with {side}}``."""
+    return {f"{name}_{part}": bone.format(side=side) for part, bone in template.items()
+            for name, side in (("left", left), ("right", right))}
+
+
+#: Every part's bone on each rig family, written out from the family's own naming (independent of
+#: the detector): limbs, clavicles, hands, feet, toes, the spine's and the head's first bone.
+FULL_BONES = {
+    "rigify_metarig": {"spine": "spine.001", "head": "spine.004", **_sided(
+        {"clavicle": "shoulder.{side}", "upper_arm": "upper_arm.{side}", "forearm": "forearm.{side}",
+         "hand": "hand.{side}", "thigh": "thigh.{side}", "foreleg": "shin.{side}", "foot": "foot.{side}",
+         "toes": "toe.{side}"}, "L", "R")},
+    # Rigify's generated rig: the FK controls; no clavicles (its arms follow the chest)
+    "rigify_generated": {"spine": "spine_fk.002", "head": "head", **_sided(
+        {"upper_arm": "upper_arm_fk.{side}", "forearm": "forearm_fk.{side}", "hand": "hand_fk.{side}",
+         "thigh": "thigh_fk.{side}", "foreleg": "shin_fk.{side}", "foot": "foot_fk.{side}",
+         "toes": "toe_fk.{side}"}, "L", "R")},
+    "mixamo": {"spine": "mixamorig:Spine", "head": "mixamorig:Neck", **_sided(
+        {"clavicle": "mixamorig:{side}Shoulder", "upper_arm": "mixamorig:{side}Arm",
+         "forearm": "mixamorig:{side}ForeArm", "hand": "mixamorig:{side}Hand", "thigh": "mixamorig:{side}UpLeg",
+         "foreleg": "mixamorig:{side}Leg", "foot": "mixamorig:{side}Foot", "toes": "mixamorig:{side}ToeBase"},
+        "Left", "Right")},
+    "generated": {"spine": "spine", "head": "neck", **{f"{side}_{part}": f"{side}_{part}" for side in ("left", "right")
+                                                      for part in ("clavicle", "upper_arm", "forearm", "hand", "thigh",
+                                                                   "foreleg", "foot", "toes")}},
 }
+
 ROOTS = {"rigify_metarig": "spine", "rigify_generated": "torso", "mixamo": "mixamorig:Hips", "generated": "hips"}
 CHAINS = {"rigify_metarig": {"spine": "spine.002, spine.003", "head": "spine.005, spine.006"},
           "mixamo": {"spine": "mixamorig:Spine1, mixamorig:Spine2", "head": "mixamorig:Head"},
@@ -228,12 +252,12 @@ def check_bone_maps(r: dict) -> None:
     assert set(r["layouts"]) == set(FACE)
     for layout, entry in r["layouts"].items():
         assert entry["add_photo"][0] == entry["import"][0] == entry["create_rig"][0] == ["FINISHED"], layout
-        for key in LIMB_BONES:
+        for key in FULL_BONES:
             rig = entry[key]
             where = (layout, key)
             assert rig["auto_map"][0] == ["FINISHED"], (where, rig["auto_map"])
             assert rig["family"] == key and rig["root"] == ROOTS[key], where
-            assert {p: b for p, b in rig["bones"].items() if p in LIMBS} == LIMB_BONES[key], where
+            assert rig["bones"] == FULL_BONES[key], (where, rig["bones"])     # every part, not only limbs
             assert rig["chains"] == CHAINS[key], (where, rig["chains"])
             assert rig["warnings"] == [] and rig["status"] == "", (where, rig["warnings"], rig["status"])
             # every driven bone points (or turns) exactly as reconstructed, also after a slider move

@@ -167,8 +167,15 @@ def test_demo_series_runs_and_reports_its_accuracy(extension_zip, tmp_path):
     # the lens is read from the first photo's EXIF; accuracy with and without it
     assert "camera: 26 mm (35 mm equiv.), from the photo's EXIF: focal length 408 px on 480 x 480" in out.stdout
     assert "camera: no lens given: scaled orthography" in out.stdout
-    assert "joint RMS with the lens" in out.stdout and "joint RMS without it" in out.stdout
-    assert "near ends right:" in out.stdout and "inferred joints: left_elbow (frame 20)" in out.stdout
+    # the accuracy it prints, as measured (bpy 5.0.1, numpy 1.26.4; the README quotes these): a change
+    # of the solve, the prior, the lens or the pipeline moves them -- if it is an improvement,
+    # measure again and update them here and in the README
+    assert "joint RMS with the lens (read from walk_000000000000.png's EXIF): mean 11.0 cm, median 11.1 cm, " \
+           "worst 17.4 cm (frame 26)" in out.stdout, out.stdout[-3000:]
+    assert "joint RMS without it (scaled orthography):     mean 11.9 cm, median 11.5 cm, worst 17.0 cm" \
+        in out.stdout, out.stdout[-3000:]
+    assert "near ends right: 76.9% with continuity across frames, 76.7% with every frame on its own" in out.stdout
+    assert "inferred joints: left_elbow (frame 20)" in out.stdout and "flagged frames: 5 (2 near-end flips)" in out.stdout
     worst = float(out.stdout.split("onto the detected keypoints: worst ")[1].split(" px")[0])
     assert worst < 0.5                        # the keyed rig meets the keypoints through the lens
 

@@ -7,6 +7,7 @@ import json
 import numpy as np
 import pytest
 
+from blender_checks import FULL_BONES
 from helpers import DATA, HUMAN
 from core.rigging import bonemap
 from core.errors import InputError
@@ -67,6 +68,32 @@ def test_every_layout_maps_limbs_head_clavicles_and_feet_onto_every_rig_family(m
     # the map round-trips through JSON and validates against the layout
     again = bonemap.BoneMap.from_dict(json.loads(json.dumps(found.map.to_dict())), model)
     assert again == found.map
+
+
+GENERATED = ["hips", "spine", "neck", "head"] + [f"{side}_{part}" for side in ("left", "right") for part in
+                                                 ("clavicle", "upper_arm", "forearm", "hand", "thigh", "foreleg",
+                                                  "foot", "toes")]
+FAMILY_BONES = {"rigify_metarig": lambda: _captured("rigify_human_metarig"),
+                "rigify_generated": lambda: _captured("rigify_generated"),
+                "mixamo": lambda: (["mixamorig:" + n for n in MIXAMO], None),
+                "generated": lambda: (GENERATED, None)}
+FAMILY_CHAINS = {"rigify_metarig": {"spine": ("spine.002", "spine.003"), "head": ("spine.005", "spine.006")},
+                 "rigify_generated": {}, "mixamo": {"spine": ("mixamorig:Spine1", "mixamorig:Spine2"),
+                                                    "head": ("mixamorig:Head",)},
+                 "generated": {"head": ("head",)}}
+FAMILY_ROOTS = {"rigify_metarig": "spine", "rigify_generated": "torso", "mixamo": "mixamorig:Hips",
+                "generated": "hips"}
+
+
+@pytest.mark.parametrize("model", LAYOUTS, ids=lambda m: m.name)
+@pytest.mark.parametrize("family", sorted(FAMILY_BONES))
+def test_every_rig_family_maps_every_part_to_its_own_bone(model, family):
+    """The whole map, part by part, against the family's naming written out in blender_checks
+    (a left/right or forearm/upper-arm swap anywhere fails), with its chains and root."""
+    found = bonemap.detect(model, *FAMILY_BONES[family]())
+    assert found.family == family
+    assert found.map.bones == FULL_BONES[family]
+    assert found.map.chains == FAMILY_CHAINS[family] and found.map.root.bone == FAMILY_ROOTS[family]
 
 
 def test_a_generated_rigify_rig_drives_its_fk_controls():
