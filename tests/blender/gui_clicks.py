@@ -59,6 +59,7 @@ def figure():
 def setup():
     try:
         doc = json.load(open(sample))
+        bpy.context.preferences.view.smooth_view = 0   # views change at once: no transition to wait out
         cube = bpy.data.objects.get("Cube")  # the startup cube would stand in front of the photo
         if cube is not None:
             bpy.data.objects.remove(cube)
@@ -182,11 +183,11 @@ def record(request):
     waited = arrived(request)
     yield 0.3                                   # let the viewport and the sidebar redraw
     bpy.ops.wm.redraw_timer(type="DRAW_WIN_SWAP", iterations=1)
-    now = dict(state(), waited=waited, **{k: v for k, v in request.items() if k == "drag_px"})
+    now = dict(state(), waited=waited, **{k: v for k, v in request.items() if k in ("drag_px", "attempt")})
     seen["pointer"] = now["operator"]["pointer"] if now["operator"] else None
     out["steps"][request["step"]] = now
     return {"step": request["step"], "waited": waited, "operator": now["operator"], "s": now["s"],
-            "segment_index": now["segment_index"]}
+            "segment_index": now["segment_index"], "selected": now["selected"], "rig": now["rig"]}
 
 
 # ----------------------------------------------------------------------------- the request loop
@@ -210,6 +211,30 @@ def handle(request):
         return {"x": region.x + x, "y": window.height - 1 - (region.y + y)}
     if cmd == "record":
         return (yield from record(request))
+    if cmd == "view":         # the 3D view's state; with "perspective", first wait (60 s) until it is that
+        _, area, _ = view3d()
+        r3d = area.spaces.active.region_3d
+        deadline = time.time() + 60
+        while "perspective" in request and r3d.view_perspective != request["perspective"] \
+                and time.time() < deadline:
+            yield 0.05
+        if "moved_from" in request:
+            while [round(v, 6) for v in r3d.view_location] == request["moved_from"] and time.time() < deadline:
+                yield 0.05
+        return {"perspective": r3d.view_perspective, "location": [round(v, 6) for v in r3d.view_location],
+                "smooth_view": bpy.context.preferences.view.smooth_view}
+    if cmd == "only_rig_selectable":   # a click meant for the rig cannot select the photo or a marker
+        rig = figure().rig
+        if request.get("on", True):
+            held = {o.name: o.hide_select for o in bpy.context.scene.objects if o != rig}
+            out.setdefault("unselectable", held)
+            for name in held:
+                bpy.data.objects[name].hide_select = True
+        else:
+            for name, value in out.pop("unselectable", {}).items():
+                bpy.data.objects[name].hide_select = value
+        yield 0.1
+        return {"selectable": sorted(o.name for o in bpy.context.scene.objects if not o.hide_select)}
     raise ValueError(f"unknown request {request!r}")
 
 

@@ -69,16 +69,29 @@ click("bpy.ops.photo_pose.create_rig(", "rig", "4-create-rig.png", operator="pho
 
 # 4. Look from the side, where near and far differ: Numpad 3 over the 3D view, a click on the
 #    rig to select it, Numpad . to frame it.
+#    Each waits for the state it needs (smooth view is off: views change at once), and only the
+#    rig is selectable while it is clicked (the photo fills the view behind it); a click that did
+#    not select the rig is tried again, up to three times, each attempt logged.
 first = doc["targets"][0]
 xdo("mousemove", *at(first["x"], first["y"]))
 xdo("key", "KP_3")
-time.sleep(0.5)
-spine = ask({"cmd": "rig_point"})
-xdo("mousemove", *at(spine["x"], spine["y"]))
-xdo("click", "1")
-ask({"cmd": "record", "step": "select_rig", "operator": "view3d.select"})
+side = ask({"cmd": "view", "perspective": "ORTHO"})
+if side["perspective"] != "ORTHO":
+    sys.exit("Numpad 3 did not turn the view to the side: %r" % side)
+ask({"cmd": "only_rig_selectable"})
+for attempt in range(1, 4):
+    spine = ask({"cmd": "rig_point"})
+    xdo("mousemove", *at(spine["x"], spine["y"]))
+    xdo("click", "1")
+    picked = ask({"cmd": "record", "step": "select_rig", "operator": "view3d.select", "attempt": attempt})
+    if picked["waited"] and picked["rig"] in picked["selected"]:
+        break
+    print("select_rig attempt %d selected %r; again" % (attempt, picked["selected"]), flush=True)
+else:
+    sys.exit("three clicks on the rig did not select it")
+ask({"cmd": "only_rig_selectable", "on": False})
 xdo("key", "KP_Decimal")
-time.sleep(1.0)                                      # the view animates to the rig
+ask({"cmd": "view", "moved_from": side["location"]})      # framed on the rig
 ask({"cmd": "record", "step": "side"})
 screenshot("5-side-view.png")
 

@@ -285,9 +285,34 @@ def long_series():
         out["long_import"] = run(bpy.ops.photo_pose.import_keypoints, directory=long_dir, format="openpose")
         out["long_import_s"] = time.perf_counter() - started
     show(win, area, region)
+    hold_next_bake()
     yield 0.3
     return {"frames": len(figure()["series_frames"]) if "series_frames" in figure().keys() else 0,
             "import": out["long_import"]}
+
+
+def hold_next_bake() -> None:
+    """Make the next Solve & Bake wait after its first step until it is cancelled, however fast
+    this machine solves: the operator runs the real solve's generator (``bridge.bake.solve_steps``),
+    here wrapped so that after the first real step it reports that step again on every tick.  The
+    modal operator, its status text, its progress bar and Esc are the product's own; closing the
+    wrapper (Esc) closes the real generator.  One bake is held; the wrapper then removes itself."""
+    bake = harness.submodule("bridge.bake")
+    real = bake.solve_steps
+
+    def held(settings):
+        inner = real(settings)
+        try:
+            step = next(inner)
+            out["held_at"] = list(step)
+            while True:
+                yield step
+        finally:
+            inner.close()
+            out["held_closed"] = True
+            bake.solve_steps = real
+
+    bake.solve_steps = held
 
 
 def file_browsers() -> list:

@@ -64,14 +64,9 @@ ask({"cmd": "long"})
 ask({"cmd": "record", "step": "long_before", "all_keys": True})
 button = find("bpy.ops.photo_pose.bake_series(")
 click_at(button["x"], button["y"])
-deadline = time.time() + 60
-while BAKE not in ask({"cmd": "modal"})["modal"]:
-    if time.time() > deadline:
-        sys.exit("Solve & Bake Series never ran as a modal operator after the click")
-    time.sleep(0.1)
-time.sleep(0.5)                                    # a few ticks: the status text is up
+# (the Blender side holds this bake after its first step until Esc: gui_series.hold_next_bake)
+ask({"cmd": "record", "step": "running", "modal": BAKE, "wait": 60})   # running; its status drawn
 screenshot("series-3-progress.png")
-ask({"cmd": "record", "step": "running", "settle": False})
 xdo("key", "Escape")
 ask({"cmd": "record", "step": "cancelled", "idle": BAKE, "wait": 60, "all_keys": True})
 screenshot("series-4-cancelled.png")

@@ -124,11 +124,23 @@ def test_hidden_joints_are_inferred_and_flagged_unreachable_frames_are_skipped()
 
 
 def test_a_flip_between_frames_is_flagged_with_the_segment():
-    truth, pixels = walking(24, s=3.0, noise=0.0)
+    """Exactly the flips that show are flagged: a segment whose nearer end changes between two
+    frames while it is clearly foreshortened (|dz| > MATTERS x its length) in both, read off the
+    reconstructed joints -- and a figure turning through facing the camera in 30-degree steps (its
+    girdles swing through the image plane) has some."""
+    _, pixels = walking(4, s=3.0, noise=0.0, turn=(-45.0, 45.0))
     result = series.reconstruct_series(HUMAN, pixels, s=3.0)
-    changed = (result.near[1:] != result.near[:-1]).any(-1)
-    flagged = {f.frame for f in result.flags if f.kind == "flip"}
-    assert flagged <= set(result.frames[1:][changed].tolist())
+    dz = result.joints[:, HUMAN.seg_b, 2] - result.joints[:, HUMAN.seg_a, 2]
+    shows = np.abs(dz) > ranking.MATTERS * HUMAN.lengths
+    want = set()
+    for f in range(len(result.frames) - 1):
+        for k, seg in enumerate(HUMAN.tree):
+            if result.near[f, k] != result.near[f + 1, k] and shows[f, k] and shows[f + 1, k]:
+                now = seg.b if result.near[f + 1, k] else seg.a
+                want.add((int(result.frames[f + 1]), seg.name, now))
+    got = {(f.frame, f.detail.split("'")[1], f.detail.rsplit("-> ", 1)[1]) for f in result.flags if f.kind == "flip"}
+    assert want, "the turning figure should flip some clearly foreshortened segment"
+    assert got == want
 
 
 def test_confidence_drops_are_flagged():
@@ -143,8 +155,24 @@ def test_the_generator_reports_progress_and_dropping_it_is_harmless():
     _, pixels = walking(20)
     gen = series.steps(HUMAN, pixels)
     stages = [next(gen) for _ in range(2)]
-    assert all(done <= total for _, done, total in stages)
+    # named stages, counting up to the series' 20 frames
+    assert all(isinstance(stage, str) and stage for stage, _, _ in stages), stages
+    assert all(0 <= done <= total == 20 for _, done, total in stages), stages
     gen.close()
+    # run to the end: the last report of every stage is complete, and the result is the series'
+    steps = []
+    gen = series.steps(HUMAN, pixels)
+    try:
+        while True:
+            steps.append(next(gen))
+    except StopIteration as stop:
+        result = stop.value
+    last = {}
+    for stage, done, total in steps:
+        assert done >= last.get(stage, 0), (stage, steps)          # never backwards within a stage
+        last[stage] = done
+    assert all(last[stage] == total for stage, _, total in steps), steps
+    assert np.array_equal(result.near, series.reconstruct_series(HUMAN, pixels).near)
 
 
 @pytest.mark.parametrize("kwargs, match", [

@@ -400,6 +400,24 @@ def test_real_blender_batch_command(runner, built_zip, request):
     assert not (runner.outside / "batch-out" / bad_out.name).exists()
 
 
+LOGS = ROOT / "out" / "logs"
+
+
+def keep_logs(runner, name: str, out: subprocess.CompletedProcess, work: Path | None = None) -> None:
+    """Keep a real-UI run's logs as artifacts in ``out/logs/<binary>/<name>/``, pass or fail: the
+    run's stdout and stderr, and the logs and IPC files it left in ``work`` (Blender's log, the
+    driver's log with every request and answer)."""
+    folder = LOGS / runner.target / name
+    shutil.rmtree(folder, ignore_errors=True)
+    folder.mkdir(parents=True)
+    (folder / "stdout.log").write_text(out.stdout)
+    (folder / "stderr.log").write_text(out.stderr)
+    if work is not None and work.is_dir():
+        for path in sorted(work.iterdir()):
+            if path.is_file() and path.suffix in (".log", ".json") and path.stat().st_size < 2_000_000:
+                shutil.copy(path, folder / path.name)
+
+
 def _xvfb(runner) -> list[str]:
     if LOCAL and not (shutil.which("xvfb-run") and shutil.which("xdotool")):
         pytest.skip("xvfb-run or xdotool not found next to $BLENDER: window tests need a virtual screen")
@@ -412,6 +430,7 @@ def test_real_blender_window_undo(runner, built_zip):
     (runner.outside / "gui").mkdir()
     out = runner.run(xvfb + [runner.blender(), "--python", str(runner.inside / "gui_undo.py"),
                              "--", str(built_zip), str(work), str(runner.inside / "sample.json")], user="gui")
+    keep_logs(runner, "window_undo", out)
     report = _result(out)
     assert "error" not in report, report.get("error")
     assert report["install"] == ["FINISHED"]
@@ -437,6 +456,7 @@ def test_real_blender_detect_joints_in_a_window(runner, built_zip):
     out = runner.run(xvfb + [runner.blender(), "--python", str(runner.inside / "gui_detect.py"), "--", str(built_zip),
                              str(runner.inside / "gui_detect"), str(runner.inside / "gui_detect" / photo.name)],
                      user="gui_detect")
+    keep_logs(runner, "detect_window", out)
     report = _result(out)
     assert "error" not in report, report.get("error")
     assert report["install"] == ["FINISHED"] and report["add_photo"] == ["FINISHED"]
@@ -471,6 +491,7 @@ def test_real_blender_drives_the_ui(runner, built_zip):
     (runner.outside / "clicks").mkdir()
     out = runner.run(xvfb + ["sh", str(runner.inside / "gui_clicks.sh"), runner.blender(), str(runner.inside),
                              str(built_zip), str(work), str(runner.inside / "sample.json")], user="clicks")
+    keep_logs(runner, "drives_the_ui", out, runner.outside / "clicks")
     shots = ROOT / "out" / "screenshots" / runner.target
     shutil.rmtree(shots, ignore_errors=True)                     # this run's screenshots only
     shots.mkdir(parents=True)
@@ -499,8 +520,9 @@ def test_real_blender_drives_the_ui(runner, built_zip):
     assert rig["rig"] is not None and rig["bones"] == HUMANOID_BONES and len(rig["near"]) == 11
     assert rig["rig_reprojection_px"] < 0.5                       # posed: every joint on its marker
 
-    assert steps["select_rig"]["operator"]["idname"] == "view3d.select"     # a click on the rig
-    assert rig["rig"] in steps["select_rig"]["selected"]
+    # a click on the rig, waited for (Blender ran view3d.select), that selected it (within 3 tries)
+    assert steps["select_rig"]["waited"] and steps["select_rig"]["operator"]["idname"] == "view3d.select"
+    assert rig["rig"] in steps["select_rig"]["selected"] and 1 <= steps["select_rig"]["attempt"] <= 3
     assert rig["view"] == "CAMERA" and steps["side"]["view"] == "ORTHO"      # Numpad 3: from the side
 
     select = steps["select"]                                     # a click on a row of the list
@@ -529,7 +551,7 @@ def test_real_blender_drives_the_ui(runner, built_zip):
 
 SERIES_SHOTS = ("series-1-setup.png", "series-2-baked.png", "series-3-progress.png", "series-4-cancelled.png",
                 "series-5-scrub.png", "series-6-flagged.png", "series-7-bvh-browser.png")
-LONG_REPEATS = 150          # the walk's 48 OpenPose files, 150 times: a 7,200-frame series
+LONG_REPEATS = 30           # the walk's 48 OpenPose files, 30 times: a 1,440-frame series
 # taylor_human joint -> BODY_25 keypoint index (samples/walk/README.md: hand = wrist, foot = ankle)
 BODY25 = {"right_shoulder": 2, "right_elbow": 3, "right_hand": 4, "left_shoulder": 5, "left_elbow": 6,
           "left_hand": 7, "right_hip": 9, "right_knee": 10, "right_foot": 11, "left_hip": 12, "left_knee": 13,
@@ -593,6 +615,7 @@ def test_real_blender_series_ui(runner, built_zip, request):
                              str(built_zip), str(inside), str(inside / "walk"), "gui_series.py",
                              "gui_series_drive.py", str(inside / "long")], user="series")
     wall = time.monotonic() - started
+    keep_logs(runner, "series_ui", out, work)
     say(request, f"REAL BLENDER '{runner.target}': the series UI stage (Blender with a window, bake, a "
                  f"{LONG_REPEATS * len(sources)}-frame bake cancelled, scrubbing, flags, export) took "
                  f"{wall:.1f} s wall time")
@@ -634,7 +657,10 @@ def test_real_blender_series_ui(runner, built_zip, request):
     before, running, cancelled = steps["long_before"], steps["running"], steps["cancelled"]
     assert before["scene"] == report["scenes"]["long"] != report["scenes"]["walk"]
     assert before["series_frames"] == LONG_REPEATS * 48 and before["rig"] is None and before["modal"] == []
-    assert "photo_pose.bake_series" in running["modal"], running["modal"]   # the click started the modal
+    assert running["waited"] and "photo_pose.bake_series" in running["modal"], running["modal"]  # the click started it
+    # held after its first real step until Esc (gui_series.hold_next_bake), then closed by Esc
+    stage, done, total = report["held_at"]
+    assert stage and 0 < done <= total and report["held_closed"], report["held_at"]
     assert running["objects"] == before["objects"] and running["rig"] is None  # nothing written while it runs
     assert cancelled["waited"] and "photo_pose.bake_series" not in cancelled["modal"], cancelled["modal"]
     assert cancelled["operator"] == before["operator"]   # not in the history: it did not finish
