@@ -405,8 +405,8 @@ LOGS = ROOT / "out" / "logs"
 
 def keep_logs(runner, name: str, out: subprocess.CompletedProcess, work: Path | None = None) -> None:
     """Keep a real-UI run's logs as artifacts in ``out/logs/<binary>/<name>/``, pass or fail: the
-    run's stdout and stderr, and the logs and IPC files it left in ``work`` (Blender's log, the
-    driver's log with every request and answer)."""
+    run's stdout and stderr, and the logs it left in ``work`` (Blender's log, the driver's log with
+    every request and answer)."""
     folder = LOGS / runner.target / name
     shutil.rmtree(folder, ignore_errors=True)
     folder.mkdir(parents=True)
@@ -414,7 +414,8 @@ def keep_logs(runner, name: str, out: subprocess.CompletedProcess, work: Path | 
     (folder / "stderr.log").write_text(out.stderr)
     if work is not None and work.is_dir():
         for path in sorted(work.iterdir()):
-            if path.is_file() and path.suffix in (".log", ".json") and path.stat().st_size < 2_000_000:
+            if path.is_file() and path.suffix == ".log" and path.stat().st_size < 5_000_000:   # (the driver's
+                # log has every request and answer; the IPC files themselves are not kept)
                 shutil.copy(path, folder / path.name)
 
 
