@@ -156,7 +156,7 @@ def check_series(r: dict) -> None:
     assert "--frobnicate" in bad["bad_option"][1] and "below s_min" in bad["bad_scale"][1]
     # refused options with --out, --bvh and --fbx all given, over existing files: exit 2 with one
     # error line naming the option, every output byte-identical, nothing new, the scene as it was
-    assert len(r["refused"]) >= 18
+    assert len(r["refused"]) >= 19
     for name, case in r["refused"].items():
         assert case["code"] == 2, (name, case)
         assert len(case["lines"]) == 1 and case["lines"][0].startswith("photo_pose: error:"), (name, case)

@@ -296,6 +296,7 @@ refusals = {   # name -> (extra options, the option the one error line must name
     "continuity_nan": (["--continuity", "nan"], "--continuity"),
     "fps_zero": (["--fps", "0"], "--fps"),
     "scale_below_s_min": (["--scale", "0.001"], "below s_min"),
+    "scale_word": (["--scale", "fast"], "--scale 'fast'"),
     "map_without_rig": (["--map", "auto"], "--map"),
     "box_without_photos": (["--box", "1,2,3,4"], "--box"),
     "lens_unknown": (["--lens", "wide"], "--lens"),

@@ -75,8 +75,29 @@ report["operator_options"] = {cls.bl_idname: sorted(getattr(cls, "bl_options", (
 # Disable, enable, disable: nothing may stay behind.
 overlay = importlib.import_module(MODULE + ".overlay")
 had_handler = overlay._handle is not None
+draw_handle = overlay._handle
+
+
+def our_app_handlers() -> list[str]:
+    """The extension's functions in any of bpy.app.handlers' lists (frame change, load, ...)."""
+    found = []
+    for name in dir(bpy.app.handlers):
+        handlers = getattr(bpy.app.handlers, name)
+        if isinstance(handlers, list):
+            found += [f"{name}: {getattr(f, '__qualname__', f)}" for f in handlers
+                      if getattr(f, "__module__", "").startswith(MODULE)]
+    return found
+
+
+report["app_handlers_enabled"] = our_app_handlers()
 addon_utils.disable(MODULE, default_set=True)
 report["draw_handlers_removed"] = had_handler and overlay._handle is None
+try:   # the viewport's handler itself is gone: removing it again is refused by Blender
+    bpy.types.SpaceView3D.draw_handler_remove(draw_handle, "WINDOW")
+    report["draw_handler_left_behind"] = True
+except ValueError:
+    report["draw_handler_left_behind"] = False
+report["app_handlers_after_disable"] = our_app_handlers()
 report["after_disable"] = sorted(type_names() - before)
 report["scene_props_after_disable"] = hasattr(bpy.types.Scene, "photo_pose")
 addon_utils.enable(MODULE, default_set=True)

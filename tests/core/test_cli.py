@@ -12,6 +12,8 @@ import pytest
 
 from helpers import ROOT, project, random_pose, true_near
 import core
+from core.cli import parse_scale
+from core.errors import InputError
 from core.solve import solver
 
 
@@ -143,6 +145,14 @@ def test_missing_file_and_bad_options_exit_2(tmp_path):
     assert out.returncode == 2 and out.stdout == "" and "nope.json" in out.stderr
     out = run("reconstruct", str(tmp_path / "nope.json"), "--s", "tall")
     assert out.returncode == 2 and out.stdout == ""
+    # a misspelt scale word on a valid input: exit 2 naming it, never a traceback
+    path = _exact_case(tmp_path)[3]
+    out = run("reconstruct", str(path), "--s", "tall")
+    assert out.returncode == 2 and out.stdout == "" and "--s 'tall'" in out.stderr, out.stderr
+    assert "Traceback" not in out.stderr and len(out.stderr.strip().splitlines()) == 1
+    for text in ("fast", "height:", "height:tall", ""):
+        with pytest.raises(InputError, match="--scale"):
+            parse_scale(text, "--scale", ("min", "constant", "smoothed"))
     out = run("frobnicate")
     assert out.returncode == 2 and out.stdout == ""
 

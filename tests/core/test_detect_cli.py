@@ -294,6 +294,31 @@ def test_detect_tracks_only_photos_of_one_size_and_warns_on_mixed_sizes_with_eac
     assert len(json.loads(out.read_text())["frames"]) == 2
 
 
+def test_detect_writes_a_landscape_photos_size_and_joints_as_they_are(tmp_path, capsys):
+    """A non-square photo (the walk frame cropped to 480 x 360): the written frame says 480 x 360,
+    the loader reads that size back, and the joints are the ones found on the crop itself."""
+    from PIL import Image
+
+    folder = tmp_path / "landscape"
+    folder.mkdir()
+    crop = np.asarray(Image.open(frame_path(0)).convert("RGB"))[60:420]       # 360 rows, 480 columns
+    Image.fromarray(crop).save(folder / "wide_0.png")
+    out = tmp_path / "wide.json"
+    assert main(["detect", str(folder), "--out", str(out), "--quiet"]) == 0
+    capsys.readouterr()
+    (frame,) = json.loads(out.read_text())["frames"]
+    assert (frame["image_width"], frame["image_height"]) == (480, 360)
+    series = keypoints.load(str(out), model="mediapipe_pose")
+    assert tuple(series.image_size) == (480, 360)
+    want = blazepose.detect(read_png(folder / "wide_0.png"))
+    assert want is not None
+    names = __import__("core.keypoints.layouts", fromlist=["layout"]).layout("mediapipe_pose33").keypoints
+    got = series.frame_points(0)
+    for joint in ("nose", "left_shoulder", "right_hip"):
+        k = names.index(joint)
+        np.testing.assert_allclose(got[joint][:2], want.points[k], atol=1e-3)
+
+
 # ====================================================================== which unsure joints stay hidden
 from hypothesis import given, settings, strategies as st  # noqa: E402
 
