@@ -85,3 +85,19 @@ def test_under_ci_every_skip_but_sids_fails_with_its_reason(tmp_path, value):
     assert "2 failed" in summary and "2 passed" in summary and "1 skipped" in summary and "1 error" in summary, \
         summary
     assert "PROFILE True True" in out.stdout                   # ci: derandomized, no database
+
+
+def test_the_mutation_runs_list_is_valid_against_the_code():
+    """tools/mutate.py (issue #16's mutation run, not part of CI's time) keeps at least 20 bugs
+    across every area, each snippet still found exactly once in the code it mutates: a change that
+    makes a planted bug stale fails here, not months later."""
+    out = subprocess.run([sys.executable, str(ROOT / "tools" / "mutate.py"), "--list"], capture_output=True,
+                         text=True, timeout=120, cwd=ROOT)
+    assert out.returncode == 0, out.stdout[-3000:] + out.stderr[-2000:]
+    assert "REFUSED" not in out.stdout
+    summary = out.stdout.strip().splitlines()[-1]
+    count = int(summary.split(" mutants:")[0])
+    assert count >= 20, summary
+    for area in ("solver", "ranking", "series", "posing", "bone maps", "importers", "registration", "undo",
+                 "batch validation", "output writing"):
+        assert f"{area} " in summary.split(":", 1)[1], (area, summary)
