@@ -102,8 +102,14 @@ ask({"cmd": "record", "step": "jumped_first", "operator": "photo_pose.jump_to_fl
 flags = find(".figures[0].flag_index")
 before = ask({"cmd": "record", "step": "before_flag"})["flag_index"]
 low = min(flags["span"])                           # Blender's y (bottom up) of the lowest row probed
-click_at(flags["x"], height - 1 - (low + 6))
-ask({"cmd": "record", "step": "flag_selected", "differs": {"flag_index": before}, "wait": 10})
+# a click just inside the lowest row; if the selection did not move (the click fell on the row's
+# edge), again a little higher, up to three tries, each logged
+for lift in (6, 12, 18):
+    click_at(flags["x"], height - 1 - (low + lift))
+    picked = ask({"cmd": "record", "step": "flag_selected", "differs": {"flag_index": before}, "wait": 10})
+    if picked["waited"]:
+        break
+    print("flag row click %d px above the list's bottom did not select a row; again" % lift, flush=True)
 button = find("bpy.ops.photo_pose.jump_to_flag(")
 click_at(button["x"], button["y"])
 ask({"cmd": "record", "step": "jumped", "operator": "photo_pose.jump_to_flag"})
