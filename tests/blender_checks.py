@@ -122,6 +122,9 @@ def check_series(r: dict) -> None:
     # sign-continuous and smooth: a walk turns no bone by more than ~55 degrees between frames
     # (measured worst dot 0.889); a sign fix that flips every other key gives about -0.9
     assert r["worst_quaternion_dot"] > 0.85, r["worst_quaternion_dot"]
+    # a whole turn on the spot, 10 degrees a frame: consecutive keys 5 degrees apart in quaternion
+    # space (dot cos 5 deg = 0.996), never the sign flip raw quaternions have past 180 degrees
+    assert r["spin_worst_quaternion_dot"] > 0.99, r["spin_worst_quaternion_dot"]
     assert r["bvh_frames"] == 48 and r["bvh_vs_rig_deg"] < 0.05   # the BVH carries the rig's motion
     # a conventional hierarchy for retargeting: one root at the hips, position channels there only
     assert r["bvh_root"] == "hips" and r["bvh_roots"] == 1 and r["bvh_position_channels"] == ["hips"]

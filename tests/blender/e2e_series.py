@@ -166,6 +166,35 @@ for path in sorted({p for p, _ in curves if p.endswith(".rotation_quaternion")})
     q = np.stack([curves[(path, i)][:, 1] for i in range(4)], -1)
     worst_dot = min(worst_dot, float((q[1:] * q[:-1]).sum(-1).min()))
 report["worst_quaternion_dot"] = worst_dot
+
+
+def worst_dot_of(rig) -> float:
+    curves = anim.keys(rig)
+    worst = 1.0
+    for path in sorted({p for p, _ in curves if p.endswith(".rotation_quaternion")}):
+        q = np.stack([curves[(path, i)][:, 1] for i in range(4)], -1)
+        worst = min(worst, float((q[1:] * q[:-1]).sum(-1).min()))
+    return worst
+
+
+# a figure turning a whole circle on the spot (the walk's first pose, 10 degrees a frame about the
+# vertical through its root): every bone turns past 180 degrees, where raw quaternions (w >= 0)
+# change sign; the baked keys must not (Blender would swing the bone back the long way)
+rig_io = submodule("bridge.rig")
+turned = bake.targets(model, result, bake.Stage(1.75))[:1]
+root = turned[0, model.joint_index(model.root)]
+angles = np.radians(10.0 * np.arange(37))
+spin = np.stack([np.stack([np.cos(angles), -np.sin(angles), 0 * angles], -1),
+                 np.stack([np.sin(angles), np.cos(angles), 0 * angles], -1),
+                 np.stack([0 * angles, 0 * angles, 1 + 0 * angles], -1)], -2)      # (F, 3, 3) about z
+spun = np.einsum("fij,fkj->fki", spin, np.repeat(turned - root, len(angles), 0)) + root
+spinner = rig_io.create_rig(bpy.context, model, 1.75, "Spinner")
+bake.bake(spinner, model, np.arange(1, len(angles) + 1), spun)
+report["spin_worst_quaternion_dot"] = worst_dot_of(spinner)
+spin_action = spinner.animation_data.action
+bpy.data.objects.remove(spinner)
+if spin_action is not None and spin_action.users == 0:
+    bpy.data.actions.remove(spin_action)
 report["inferred"] = [model.joints[j] for j in np.flatnonzero(result.inferred.any(0))]
 report["uncertain_frames"] = len({f.frame for f in result.flags if f.kind == "uncertain"})
 report["flagged_frames"] = len(result.flagged_frames())
