@@ -62,6 +62,15 @@ def steps():
         bpy.ops.ed.undo_push(message="s")             # what the sidebar does after a field edit
         bpy.ops.ed.undo()
         out["undo_s"] = abs(figure().s - s) < 1e-9 and pose() == rotations
+        # Auto Near Ends after a flip puts the flip back; Ctrl+Z undoes the auto choice only
+        call(bpy.ops.photo_pose.flip_near_end, segment="left_foreleg")
+        flipped = [i.near_b for i in figure().segments]
+        out["auto_near"] = call(bpy.ops.photo_pose.auto_near_ends)
+        out["auto_changed"] = [i.near_b for i in figure().segments] != flipped
+        bpy.ops.ed.undo()
+        out["auto_undone"] = [i.near_b for i in figure().segments] == flipped
+        bpy.ops.ed.undo()                             # and the flip before it
+        out["auto_flip_undone"] = [i.near_b for i in figure().segments] == near
         # a bone map: auto-map, then a flip through the map; undo restores the pose, then the map
         out["auto_map"] = call(bpy.ops.photo_pose.auto_map)
         mapped = [(i.segment, i.bone) for i in figure().bone_map]

@@ -439,6 +439,8 @@ def test_real_blender_window_undo(runner, built_zip):
     # exactly that operator's step, so an operator without UNDO fails here
     assert report["setup"] == [["FINISHED"]] * 3 and report["flip"] == ["FINISHED"]
     assert report["flip_changed"] and report["undo_restored"] and report["redo_flipped"] and report["undo_s"]
+    assert report["auto_near"] == ["FINISHED"] and report["auto_changed"]
+    assert report["auto_undone"] and report["auto_flip_undone"]
     assert report["auto_map"] == ["FINISHED"]
     # a bone map (auto-map on the generated rig), a flip through it, undone step by step
     assert report["auto_mapped"] and report["mapped_flip_changed"]
