@@ -203,8 +203,10 @@ class PHOTOPOSE_PG_figure(bpy.types.PropertyGroup):
     constraint_index: IntProperty(name="Constraint")
     minima: CollectionProperty(type=PHOTOPOSE_PG_minimum)
     # photo series
-    series_start: IntProperty(name="Start Frame", default=1, description="Scene frame of the first keypoint frame")
-    series_step: IntProperty(name="Frame Step", default=1, min=1, soft_max=24,
+    # (Blender's scene frame range, as bridge.bake.check_options checks it for the batch too)
+    series_start: IntProperty(name="Start Frame", default=1, min=0, max=1048574,
+                              description="Scene frame of the first keypoint frame")
+    series_step: IntProperty(name="Frame Step", default=1, min=1, max=1048574, soft_max=24,
                              description="Scene frames from one keypoint frame to the next")
     series_format: StringProperty(name="Format", description="Format the series was imported from")
     photos: CollectionProperty(type=PHOTOPOSE_PG_photo)
