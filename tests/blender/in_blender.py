@@ -54,9 +54,24 @@ except core.PhotoPoseError as exc:
 import io  # noqa: E402
 import contextlib  # noqa: E402
 
+def scene_state() -> dict:
+    """What a refused operator must leave as it was: every data-block list's names, the scene's
+    frames, and the extension's own settings."""
+    scene = bpy.context.scene
+    lists = {attr: sorted(item.name for item in getattr(bpy.data, attr))
+             for attr in ("objects", "meshes", "armatures", "actions", "images", "cameras", "collections",
+                          "scenes", "texts", "materials")}
+    settings = scene.photo_pose
+    return {"data": lists, "frames": [scene.frame_start, scene.frame_end, scene.frame_current],
+            "figures": len(settings.figures), "figure_index": settings.figure_index,
+            "settings": sorted(settings.keys())}
+
+
 empty = {}
+empty_unchanged = {}
 for name in dir(bpy.ops.photo_pose):
     op = getattr(bpy.ops.photo_pose, name)
+    before_op = scene_state()
     captured = io.StringIO()
     with contextlib.redirect_stderr(captured):
         try:
@@ -66,7 +81,9 @@ for name in dir(bpy.ops.photo_pose):
         except Exception as exc:  # noqa: BLE001 - a bug: reported to the test
             outcome = [f"{type(exc).__name__}: {exc}"]
     empty[name] = outcome
+    empty_unchanged[name] = scene_state() == before_op
 report["empty_scene"] = empty
+report["empty_scene_unchanged"] = empty_unchanged   # each refused call left the scene as it was
 # Each operator's bl_options, from the classes the extension registers: the test checks that every
 # operator that changes the scene has UNDO (Blender pushes an undo step only for those).
 operator_classes = importlib.import_module(MODULE + ".operators").classes

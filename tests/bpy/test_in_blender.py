@@ -59,6 +59,7 @@ def test_installed_extension_runs_its_core_and_unregisters_cleanly(python, exten
     assert len(report["empty_scene"]) == 26               # every operator the extension has
     for name, outcome in report["empty_scene"].items():   # nothing to act on: unavailable or an error
         assert outcome in (["poll"], ["ERROR"], ["CANCELLED"]), (name, outcome)
+        assert report["empty_scene_unchanged"][name], name   # and the scene exactly as it was
     # every operator that changes the scene has UNDO: without it Blender pushes no undo step, and
     # Ctrl+Z then undoes the step before (the real-window undo test drives them as the UI does)
     options = report["operator_options"]
