@@ -191,8 +191,9 @@ spun = np.einsum("fij,fkj->fki", spin, np.repeat(turned - root, len(angles), 0))
 spinner = rig_io.create_rig(bpy.context, model, 1.75, "Spinner")
 bake.bake(spinner, model, np.arange(1, len(angles) + 1), spun)
 report["spin_worst_quaternion_dot"] = worst_dot_of(spinner)
-spin_action = spinner.animation_data.action
+spin_action, spin_armature = spinner.animation_data.action, spinner.data
 bpy.data.objects.remove(spinner)
+bpy.data.armatures.remove(spin_armature)
 if spin_action is not None and spin_action.users == 0:
     bpy.data.actions.remove(spin_action)
 report["inferred"] = [model.joints[j] for j in np.flatnonzero(result.inferred.any(0))]
