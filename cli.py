@@ -91,12 +91,71 @@ def _parser() -> argparse.ArgumentParser:
 
 
 def _output(path: str | None, option: str) -> str | None:
+    """``path`` made absolute, refused (naming ``option``) unless it can be written as a new or
+    replaced regular file: not empty, its folder there and writable, and no existing folder,
+    symlink, device, FIFO or socket in its place (the batch would replace or block on those)."""
     if path is None:
         return None
+    if not path.strip():
+        raise InputError(f"{option} {path!r}: a file name is needed")
     path = os.path.abspath(path)
-    if not os.path.isdir(os.path.dirname(path)):
-        raise InputError(f"{option} {path}: folder {os.path.dirname(path)} does not exist")
+    folder = os.path.dirname(path)
+    if not os.path.isdir(folder):
+        raise InputError(f"{option} {path}: folder {folder} does not exist")
+    if os.path.islink(path):
+        raise InputError(f"{option} {path}: is a symbolic link; name the file itself")
+    if os.path.lexists(path) and not os.path.isfile(path):
+        what = "a folder" if os.path.isdir(path) else "not a regular file (a device, FIFO or socket)"
+        raise InputError(f"{option} {path}: is {what}; outputs must be files")
+    if not os.access(folder, os.W_OK):
+        raise InputError(f"{option} {path}: folder {folder} is not writable")
     return path
+
+
+def _identity(path: str) -> tuple:
+    """What makes two paths the same file: the resolved path, and the inode when it exists."""
+    try:
+        info = os.stat(path)
+        return ("inode", info.st_dev, info.st_ino)
+    except OSError:
+        return ("path", os.path.realpath(path))
+
+
+def _input_files(args: argparse.Namespace) -> dict[tuple, str]:
+    """Every file the batch reads, by :func:`_identity`: the keypoint or photo file or the regular
+    files directly in its folder, ``--photo``, ``--map`` and a ``--model`` file."""
+    found: dict[tuple, str] = {}
+    for option, value in (("--keypoints", args.keypoints), ("--photos", args.photos), ("--photo", args.photo),
+                          ("--map", args.map), ("--model", args.model)):
+        if not value or not os.path.exists(value):
+            continue
+        paths = [value]
+        if os.path.isdir(value):
+            with os.scandir(value) as entries:
+                paths = [e.path for e in entries if e.is_file()]
+        for path in paths:
+            found.setdefault(_identity(path), f"{option} {path}")
+    return found
+
+
+def _outputs(args: argparse.Namespace) -> tuple[str | None, str | None, str | None]:
+    """``--out``, ``--bvh``, ``--fbx`` checked (:func:`_output`), none the same file as another or
+    as any input: a batch never overwrites what it reads nor one of its own outputs."""
+    named = [(option, _output(value, option)) for option, value in
+             (("--out", args.out), ("--bvh", args.bvh), ("--fbx", args.fbx))]
+    inputs = _input_files(args)
+    seen: dict[tuple, str] = {}
+    for option, path in named:
+        if path is None:
+            continue
+        key = _identity(path)
+        if key in inputs:
+            raise InputError(f"{option} {path}: is an input of this batch ({inputs[key]}); "
+                             "an output must not replace what it reads")
+        if key in seen:
+            raise InputError(f"{option} {path}: is also {seen[key]}; each output needs its own file")
+        seen[key] = f"{option} {path}"
+    return named[0][1], named[1][1], named[2][1]
 
 
 class Progress:
@@ -134,7 +193,7 @@ def batch(args: argparse.Namespace, progress: Callable[[str, int, int], None]) -
     from .core import model as core_model
 
     start = time.perf_counter()
-    out, bvh, fbx = _output(args.out, "--out"), _output(args.bvh, "--bvh"), _output(args.fbx, "--fbx")
+    out, bvh, fbx = _outputs(args)
     bake.check_options(OPTION_NAMES, smooth=args.smooth, frame_start=args.frame_start, frame_step=args.step,
                        height_m=args.height, continuity=args.continuity)
     if args.fps is not None and not 1 <= args.fps <= 1000:

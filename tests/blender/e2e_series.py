@@ -345,6 +345,50 @@ for name, (extra, names) in refusals.items():
         "files_unchanged": folder_state(refused_dir) == files_before,   # byte-identical, nothing new
         "scene_unchanged": full_state() == state_before}
 
+# outputs that are an input, each other, or no plain file: refused before anything is read or written
+kp_dir = os.path.join(out_dir, "refused_inputs")
+os.makedirs(kp_dir, exist_ok=True)
+for f in files[:4]:
+    with open(f, "rb") as src, open(os.path.join(kp_dir, os.path.basename(f)), "wb") as dst:
+        dst.write(src.read())
+kp_file = os.path.join(kp_dir, os.path.basename(files[0]))
+os.symlink(outputs["--out"], os.path.join(refused_dir, "link.blend"))
+os.mkfifo(os.path.join(refused_dir, "fifo.blend"))
+base = ["batch", "--model", "taylor_human", "--quiet"]
+path_refusals = {   # name -> (argv, what the one error line must say)
+    "out_is_the_keypoint_file": (base + ["--keypoints", kp_file, "--out", kp_file], "is an input of this batch"),
+    "bvh_is_a_keypoint_file_of_the_folder": (base + ["--keypoints", kp_dir, "--out", outputs["--out"],
+                                                     "--bvh", kp_file], "is an input of this batch"),
+    "bvh_is_the_out": (base + ["--keypoints", kp_dir, "--out", outputs["--out"], "--bvh", outputs["--out"]],
+                       "each output needs its own file"),
+    "fbx_is_the_bvh": (base + ["--keypoints", kp_dir] + every_output[:4] + ["--fbx", outputs["--bvh"]],
+                       "each output needs its own file"),
+    "out_is_a_folder": (base + ["--keypoints", kp_dir, "--out", refused_dir], "is a folder"),
+    "out_is_empty": (base + ["--keypoints", kp_dir, "--out", ""], "a file name is needed"),
+    "out_is_a_symlink": (base + ["--keypoints", kp_dir, "--out", os.path.join(refused_dir, "link.blend")],
+                         "symbolic link"),
+    "out_is_a_fifo": (base + ["--keypoints", kp_dir, "--out", os.path.join(refused_dir, "fifo.blend")],
+                      "not a regular file"),
+}
+state_before = full_state()
+files_before = {name: (open(os.path.join(refused_dir, name), "rb").read() if os.path.isfile(os.path.join(refused_dir, name))
+                       and not os.path.islink(os.path.join(refused_dir, name)) else os.path.islink(os.path.join(refused_dir, name)))
+                for name in sorted(os.listdir(refused_dir)) if not name.endswith("fifo.blend")}
+inputs_before = folder_state(kp_dir)
+for name, (argv, says) in path_refusals.items():
+    err = io.StringIO()
+    with contextlib.redirect_stderr(err), contextlib.redirect_stdout(io.StringIO()):
+        status = cli.main(argv)
+    lines = err.getvalue().strip().splitlines()
+    after = {n: (open(os.path.join(refused_dir, n), "rb").read() if os.path.isfile(os.path.join(refused_dir, n))
+                 and not os.path.islink(os.path.join(refused_dir, n)) else os.path.islink(os.path.join(refused_dir, n)))
+             for n in sorted(os.listdir(refused_dir)) if not n.endswith("fifo.blend")}
+    report["refused"][name] = {
+        "code": status, "names": says, "lines": lines[-3:],
+        "files_unchanged": after == files_before and folder_state(kp_dir) == inputs_before
+        and os.path.exists(os.path.join(refused_dir, "fifo.blend")),
+        "scene_unchanged": full_state() == state_before}
+
 
 def cancel(stage, done, total):
     if stage == "near ends":
