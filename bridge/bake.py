@@ -335,6 +335,7 @@ def bake_solved(context: bpy.types.Context, settings: SeriesSettings, result: Se
     are kept on the figure.  Without one (the batch) the camera looks along +Y and the rig stands
     ``height_m`` tall with its first frame's root over the origin."""
     settings.check()                      # before the rig is made or anything is keyed
+    _check_finite(result)
     model = settings.model
     if fig is not None:
         rig = fig.rig if fig.rig is not None and fig.rig.name in context.scene.objects else None
@@ -360,6 +361,17 @@ def bake_solved(context: bpy.types.Context, settings: SeriesSettings, result: Se
         series.write_series(fig, result)
         figure.set_rig_warnings(fig, list(warnings))
     return Baked(rig, keys, frames, warnings)
+
+
+def _check_finite(result: Series) -> None:
+    """Refuse a solved series with a NaN or infinite joint or scale (naming the first such frame):
+    no key, property or file may get one."""
+    bad = ~(np.isfinite(result.joints).all(axis=(1, 2)) & np.isfinite(result.s))
+    if result.depth is not None:
+        bad |= ~np.isfinite(result.depth)
+    if bad.any():
+        raise InputError(f"frame {int(result.frames[np.flatnonzero(bad)[0]])}: the solve gave a non-finite "
+                         f"joint or scale ({int(bad.sum())} frames); nothing was keyed")
 
 
 def solve_and_bake(context: bpy.types.Context, settings: SeriesSettings,

@@ -125,6 +125,10 @@ def check_series(r: dict) -> None:
     # a whole turn on the spot, 10 degrees a frame: consecutive keys 5 degrees apart in quaternion
     # space (dot cos 5 deg = 0.996), never the sign flip raw quaternions have past 180 degrees
     assert r["spin_worst_quaternion_dot"] > 0.99, r["spin_worst_quaternion_dot"]
+    # no NaN reaches a key: a solved series with one is refused before the rig, naming its frame
+    assert r["nan_refused"].startswith("frame 7: the solve gave a non-finite joint") and r["nan_scene_unchanged"], r
+    # (the posing refuses non-finite targets itself, before a key is written)
+    assert "targets contain NaN or infinite coordinates" in r["nan_targets_refused"] and r["nan_targets_unkeyed"], r
     assert r["bvh_frames"] == 48 and r["bvh_vs_rig_deg"] < 0.05   # the BVH carries the rig's motion
     # a conventional hierarchy for retargeting: one root at the hips, position channels there only
     assert r["bvh_root"] == "hips" and r["bvh_roots"] == 1 and r["bvh_position_channels"] == ["hips"]

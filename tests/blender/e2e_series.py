@@ -177,6 +177,34 @@ def worst_dot_of(rig) -> float:
     return worst
 
 
+# a solved series with a NaN joint is refused before the rig is made: no NaN ever reaches a key
+import dataclasses  # noqa: E402
+
+nan_joints = result.joints.copy()
+nan_joints[7, 3, 1] = np.nan
+objects_before = sorted(o.name for o in bpy.data.objects)
+try:
+    bake.bake_solved(bpy.context, bake.SeriesSettings(model, loaded.frames, loaded.points, loaded.confidence,
+                                                      rig_name="NaNRig"),
+                     dataclasses.replace(result, joints=nan_joints))
+    report["nan_refused"] = "baked"
+except submodule("core.errors").InputError as exc:
+    report["nan_refused"] = str(exc)
+report["nan_scene_unchanged"] = sorted(o.name for o in bpy.data.objects) == objects_before
+# and a NaN world target is refused by the posing before any key is written
+nan_rig = submodule("bridge.rig").create_rig(bpy.context, model, 1.75, "NaNTargets")
+nan_world = bake.targets(model, result, bake.Stage(1.75))[:5].copy()
+nan_world[2, 4] = np.nan
+try:
+    bake.bake(nan_rig, model, np.arange(1, 6), nan_world)
+    report["nan_targets_refused"] = "baked"
+except submodule("core.errors").InputError as exc:
+    report["nan_targets_refused"] = str(exc)
+report["nan_targets_unkeyed"] = nan_rig.animation_data is None or nan_rig.animation_data.action is None
+nan_armature = nan_rig.data
+bpy.data.objects.remove(nan_rig)
+bpy.data.armatures.remove(nan_armature)
+
 # a figure turning a whole circle on the spot (the walk's first pose, 10 degrees a frame about the
 # vertical through its root): every bone turns past 180 degrees, where raw quaternions (w >= 0)
 # change sign; the baked keys must not (Blender would swing the bone back the long way)
