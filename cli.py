@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import argparse
 import os
+import signal
 import sys
 import time
 from typing import Callable, Sequence
@@ -169,6 +170,11 @@ class Progress:
 
     def __call__(self, stage: str, done: int, total: int) -> None:
         now = time.perf_counter()
+        if stage == "write":                 # the output files, not frames
+            if not self.quiet and done:
+                print(f"photo_pose: written {done}/{total} files (renamed into place together at the end)",
+                      file=self.stream, flush=True)
+            return
         if self.quiet or (stage == self.stage and done < total and now - self.last < self.every):
             return
         self.stage, self.last = stage, now
@@ -259,13 +265,9 @@ def batch(args: argparse.Namespace, progress: Callable[[str, int, int], None]) -
         scene.render.fps = args.fps
     scene.frame_start, scene.frame_end = int(frames[0]), int(frames[-1])
     scene.frame_set(int(frames[0]))
-    written = []
-    bpy.ops.wm.save_as_mainfile(filepath=out, check_existing=False)
-    written.append(out)
-    for path, kind in ((bvh, "BVH"), (fbx, "FBX")):
-        if path is not None:
-            export.export(bpy.context, rig, path, kind, int(frames[0]), int(frames[-1]))
-            written.append(path)
+    progress("write", 0, 1)                    # a last chance to cancel before the files
+    written = _write_together(bpy.context, rig, ((out, "BLEND"), (bvh, "BVH"), (fbx, "FBX")),
+                              int(frames[0]), int(frames[-1]), progress)
     return {"frames": len(result.frames), "keys": keys, "rig": rig.name, "model": model.name,
             "inferred_frames": int(result.inferred.any(-1).sum()),
             "inferred_joints": int(result.inferred.sum()),
@@ -275,6 +277,120 @@ def batch(args: argparse.Namespace, progress: Callable[[str, int, int], None]) -
             "warnings": list(loaded.warnings) + map_warnings + rig_warnings, "seconds": time.perf_counter() - start, "written": written,
             "format": loaded.format, "at_rest": _at_rest(rig, model, bone_map),
             "camera": lens_note, "lengths": lengths_note, "detected": detected_note}
+
+
+def _temporary(path: str) -> str:
+    """A temporary name beside ``path``, with its extension (Blender's savers keep it)."""
+    folder, name = os.path.split(path)
+    stem, ext = os.path.splitext(name)
+    return os.path.join(folder, f".{stem}.photo-pose-{os.getpid()}{ext}")
+
+
+def _write_together(context, rig, targets, first: int, last: int, progress) -> list[str]:
+    """Write every output to a temporary file beside its target and, only when all were written,
+    rename them into place together (signals held off while they are renamed).  On any failure
+    or cancel every earlier file is byte-identical and no temporary file is left.  ``progress``
+    is told after each file (it may raise ``KeyboardInterrupt`` to cancel)."""
+    import bpy
+
+    from .bridge import export
+
+    wanted = [(path, kind) for path, kind in targets if path is not None]
+    temps: list[tuple[str, str]] = []
+    try:
+        for n, (path, kind) in enumerate(wanted):
+            temp = _temporary(path)
+            temps.append((temp, path))
+            if kind == "BLEND":
+                # a copy: the session keeps its own file name; Blender writes TEMP@ and renames it
+                bpy.ops.wm.save_as_mainfile(filepath=temp, check_existing=False, copy=True)
+                if not os.path.isfile(temp):
+                    raise InputError(f"--out {path}: Blender did not write the file")
+            else:
+                export.export(context, rig, temp, kind, first, last)
+            progress("write", n + 1, len(wanted))
+        with _signals_held():
+            for temp, path in temps:
+                os.replace(temp, path)
+            temps = []
+    finally:
+        for temp, _ in temps:
+            for leftover in (temp, temp + "@"):
+                try:
+                    os.remove(leftover)
+                except FileNotFoundError:
+                    pass
+    return [path for path, _ in wanted]
+
+
+class _signals_held:
+    """Within: SIGINT and SIGTERM wait (blocked); on leaving, any that came are dropped (the
+    renames are done: the run has finished) and the handlers restored."""
+
+    SIGNALS = tuple(getattr(signal, n) for n in ("SIGINT", "SIGTERM") if hasattr(signal, n))
+
+    def __enter__(self):
+        self.blocked = hasattr(signal, "pthread_sigmask")
+        if self.blocked:
+            signal.pthread_sigmask(signal.SIG_BLOCK, self.SIGNALS)
+        return self
+
+    def __exit__(self, *exc) -> None:
+        if not self.blocked:
+            return
+        try:
+            handlers = [signal.signal(sig, signal.SIG_IGN) for sig in self.SIGNALS]   # drops pending ones
+        except ValueError:                 # not the main thread: nothing was installed here
+            handlers = None
+        signal.pthread_sigmask(signal.SIG_UNBLOCK, self.SIGNALS)
+        if handlers is not None:
+            for sig, handler in zip(self.SIGNALS, handlers):
+                signal.signal(sig, _restorable(handler))
+
+
+def _restorable(handler):
+    """A handler Python can put back.  A handler Blender installed in C shows as None and cannot
+    be put back from Python; the default takes its place (the batch is the command's last step)."""
+    return signal.SIG_DFL if handler is None else handler
+
+
+class Cancelled(KeyboardInterrupt):
+    """The batch was asked to stop by a signal (``signum``)."""
+
+    def __init__(self, signum: int):
+        super().__init__(signum)
+        self.signum = signum
+
+
+class _StopOnSignal:
+    """While the batch runs: SIGINT and SIGTERM only set a flag, and the batch stops at its next
+    step (a progress report, between two output files) with :class:`Cancelled` -- never inside
+    Blender's own savers, where an exception would be printed as a traceback."""
+
+    def __init__(self, progress):
+        self.progress, self.signum, self.saved = progress, None, {}
+
+    def _caught(self, signum, frame) -> None:
+        self.signum = signum
+
+    def __enter__(self):
+        for sig in _signals_held.SIGNALS:
+            try:
+                self.saved[sig] = signal.signal(sig, self._caught)
+            except ValueError:               # not the main thread (Blender as a module in a thread)
+                break
+        return self
+
+    def __exit__(self, *exc) -> None:
+        for sig, handler in self.saved.items():
+            signal.signal(sig, _restorable(handler))
+
+    def __call__(self, stage: str, done: int, total: int) -> None:
+        if self.signum is not None:
+            raise Cancelled(self.signum)
+        self.progress(stage, done, total)
+        if self.signum is not None:
+            raise Cancelled(self.signum)
 
 
 def _camera(args: argparse.Namespace, keypoint_size: tuple[int, int] | None
@@ -372,9 +488,14 @@ def main(argv: Sequence[str] | None = None, progress: Callable[[str, int, int], 
         if argv[0] == "batch" and any(a in ("-h", "--help") for a in argv[1:]):
             parser.parse_args(["batch", "--help"])  # prints the batch help, then exits
         args = parser.parse_args(argv)
-        report = batch(args, progress or Progress(args.quiet))
+        with _StopOnSignal(progress or Progress(args.quiet)) as steps:
+            report = batch(args, steps)
     except SystemExit as done:  # --help
         return int(done.code or 0)
+    except Cancelled as stop:
+        name = "SIGTERM" if stop.signum == getattr(signal, "SIGTERM", None) else "SIGINT"
+        print(f"photo_pose: cancelled ({name}); nothing was written", file=sys.stderr)
+        return 143 if name == "SIGTERM" else 130
     except KeyboardInterrupt:
         print("photo_pose: cancelled; nothing was written", file=sys.stderr)
         return 130
