@@ -86,6 +86,16 @@ def _hand_made(model: Model) -> Model:
 HAND_HUMAN = _hand_made(HUMAN)
 
 
+#: MediaPipe Pose's 33 landmarks in its output order, written out from the Pose Landmarker guide
+#: (an independent reference for the layout files and the detector's output).
+MEDIAPIPE_LANDMARKS = ["nose", "left_eye_inner", "left_eye", "left_eye_outer", "right_eye_inner", "right_eye",
+                       "right_eye_outer", "left_ear", "right_ear", "mouth_left", "mouth_right", "left_shoulder",
+                       "right_shoulder", "left_elbow", "right_elbow", "left_wrist", "right_wrist", "left_pinky",
+                       "right_pinky", "left_index", "right_index", "left_thumb", "right_thumb", "left_hip",
+                       "right_hip", "left_knee", "right_knee", "left_ankle", "right_ankle", "left_heel",
+                       "right_heel", "left_foot_index", "right_foot_index"]
+
+
 #: The Pythons of the bpy venvs made by tools/setup.sh (Blender as a module), from tools/test.sh.
 BPY_PYTHONS = [p for p in os.environ.get("PHOTOPOSE_BPY_PYTHONS", "").split(os.pathsep) if p]
 

@@ -18,7 +18,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from helpers import ROOT
+from helpers import MEDIAPIPE_LANDMARKS, ROOT
 from core import keypoints, load_model
 from core.cli import main
 from core.errors import InputError
@@ -29,13 +29,6 @@ from core.detect.images import read_png
 Image = pytest.importorskip("PIL.Image")
 
 WALK = ROOT / "samples" / "walk"
-#: MediaPipe Pose's 33 landmarks in its output order (the Pose Landmarker guide)
-MEDIAPIPE = ["nose", "left_eye_inner", "left_eye", "left_eye_outer", "right_eye_inner", "right_eye",
-             "right_eye_outer", "left_ear", "right_ear", "mouth_left", "mouth_right", "left_shoulder",
-             "right_shoulder", "left_elbow", "right_elbow", "left_wrist", "right_wrist", "left_pinky",
-             "right_pinky", "left_index", "right_index", "left_thumb", "right_thumb", "left_hip", "right_hip",
-             "left_knee", "right_knee", "left_ankle", "right_ankle", "left_heel", "right_heel",
-             "left_foot_index", "right_foot_index"]
 #: per preset, the joints that are not the landmark of the same name: a landmark, or a midpoint of two
 SPECIAL = {
     "mediapipe_pose": {},
@@ -54,7 +47,7 @@ def frame_path(frame: int) -> Path:
 
 def expected_joints(pose, model_name: str) -> dict[str, tuple[float, float, float] | None]:
     """``{joint: (u, v, confidence)}`` in pixels, from the pose's landmarks by name."""
-    where = {n: k for k, n in enumerate(MEDIAPIPE)}
+    where = {n: k for k, n in enumerate(MEDIAPIPE_LANDMARKS)}
     out = {}
     for joint in load_model(model_name).observed:
         source = SPECIAL[model_name].get(joint, joint)
@@ -312,10 +305,9 @@ def test_detect_writes_a_landscape_photos_size_and_joints_as_they_are(tmp_path, 
     assert tuple(series.image_size) == (480, 360)
     want = blazepose.detect(read_png(folder / "wide_0.png"))
     assert want is not None
-    names = __import__("core.keypoints.layouts", fromlist=["layout"]).layout("mediapipe_pose33").keypoints
     got = series.frame_points(0)
     for joint in ("nose", "left_shoulder", "right_hip"):
-        k = names.index(joint)
+        k = MEDIAPIPE_LANDMARKS.index(joint)
         np.testing.assert_allclose(got[joint][:2], want.points[k], atol=1e-3)
 
 

@@ -8,7 +8,7 @@ from importlib import resources
 import numpy as np
 import pytest
 
-from helpers import HUMAN
+from helpers import HUMAN, MEDIAPIPE_LANDMARKS
 import core
 from core import Model, jsonio, load_model, preset_names
 from core.rank import prior
@@ -25,12 +25,6 @@ BODY25 = ["nose", "neck", "right_shoulder", "right_elbow", "right_wrist", "left_
           "right_eye", "left_eye", "right_ear", "left_ear", "left_big_toe", "left_small_toe", "left_heel",
           "right_big_toe", "right_small_toe", "right_heel"]
 
-MEDIAPIPE33 = ["nose", "left_eye_inner", "left_eye", "left_eye_outer", "right_eye_inner", "right_eye",
-               "right_eye_outer", "left_ear", "right_ear", "mouth_left", "mouth_right", "left_shoulder",
-               "right_shoulder", "left_elbow", "right_elbow", "left_wrist", "right_wrist", "left_pinky",
-               "right_pinky", "left_index", "right_index", "left_thumb", "right_thumb", "left_hip", "right_hip",
-               "left_knee", "right_knee", "left_ankle", "right_ankle", "left_heel", "right_heel",
-               "left_foot_index", "right_foot_index"]
 
 HAND21 = ["wrist", "thumb_cmc", "thumb_mcp", "thumb_ip", "thumb_tip",
           "index_finger_mcp", "index_finger_pip", "index_finger_dip", "index_finger_tip",
@@ -195,12 +189,12 @@ def test_body25_has_the_25_openpose_keypoints_in_order():
 def test_mediapipe_pose_uses_a_body_subset_in_mediapipe_order():
     model = load_model("mediapipe_pose")
     observed = list(model.observed)
-    assert set(observed) <= set(MEDIAPIPE33)
-    assert observed == [n for n in MEDIAPIPE33 if n in observed]
+    assert set(observed) <= set(MEDIAPIPE_LANDMARKS)
+    assert observed == [n for n in MEDIAPIPE_LANDMARKS if n in observed]
     required = ["nose"] + [f"{side}_{part}" for side in ("left", "right")
                            for part in ("shoulder", "elbow", "wrist", "hip", "knee", "ankle", "heel", "foot_index")]
     assert set(required) <= set(observed)
-    for ignored in set(MEDIAPIPE33) - set(observed):
+    for ignored in set(MEDIAPIPE_LANDMARKS) - set(observed):
         assert ignored in model.description, f"description does not mention ignored landmark {ignored}"
 
 
