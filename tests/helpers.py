@@ -96,6 +96,18 @@ MEDIAPIPE_LANDMARKS = ["nose", "left_eye_inner", "left_eye", "left_eye_outer", "
                        "right_heel", "left_foot_index", "right_foot_index"]
 
 
+def repeated_walk(folder: Path, repeats: int) -> int:
+    """A long OpenPose series in ``folder``: the walk sample's 48 keypoint files ``repeats`` times,
+    numbered on (``long_000000000000_keypoints.json`` ...).  Returns the number of frames."""
+    import shutil
+
+    sources = sorted((ROOT / "samples" / "walk").glob("walk_*_keypoints.json"))
+    for r in range(repeats):
+        for i, path in enumerate(sources):
+            shutil.copyfile(path, folder / f"long_{r * len(sources) + i:012d}_keypoints.json")
+    return repeats * len(sources)
+
+
 #: The Pythons of the bpy venvs made by tools/setup.sh (Blender as a module), from tools/test.sh.
 BPY_PYTHONS = [p for p in os.environ.get("PHOTOPOSE_BPY_PYTHONS", "").split(os.pathsep) if p]
 

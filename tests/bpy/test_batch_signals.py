@@ -15,7 +15,6 @@ the first frame to past the end, and checks:
 from __future__ import annotations
 
 import os
-import shutil
 import signal
 import subprocess
 import time
@@ -24,9 +23,8 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from helpers import BPY_PYTHONS, ROOT
+from helpers import BPY_PYTHONS, ROOT, repeated_walk
 
-WALK = ROOT / "samples" / "walk"
 REPEATS = 50                 # 2,400 frames
 TRIALS = 20
 
@@ -50,11 +48,7 @@ def test_signals_at_random_moments_leave_every_output_old_or_every_output_new(ex
     assert python, "no bpy 5.0.1 venv configured (PHOTOPOSE_BPY_PYTHONS): run the suite with tools/test.sh"
     keypoints = tmp_path / "long"
     keypoints.mkdir()
-    sources = sorted(WALK.glob("walk_*_keypoints.json"))
-    for r in range(REPEATS):
-        for i, path in enumerate(sources):
-            shutil.copyfile(path, keypoints / f"long_{r * len(sources) + i:012d}_keypoints.json")
-    frames = REPEATS * len(sources)
+    frames = repeated_walk(keypoints, REPEATS)
     out = tmp_path / "out"
     out.mkdir()
     for name in ("walk.blend", "walk.bvh", "walk.fbx"):

@@ -57,7 +57,7 @@ import pytest
 
 from blender_checks import (HUMANOID_BONES, HUMANOID_CURVES, check_bone_maps, check_detect, check_single_photo,
                             detect_inputs)
-from helpers import ROOT
+from helpers import ROOT, repeated_walk
 
 SAMPLE = ROOT / "samples" / "taylor_pose.json"
 WALK = ROOT / "samples" / "walk"                    # 48 OpenPose BODY_25 frames
@@ -608,10 +608,7 @@ def test_real_blender_series_ui(runner, built_zip, request):
     shutil.copytree(WALK, work / "walk")
     long_dir = work / "long"
     long_dir.mkdir()
-    sources = sorted(WALK.glob("walk_*_keypoints.json"))
-    for r in range(LONG_REPEATS):
-        for i, path in enumerate(sources):
-            shutil.copyfile(path, long_dir / f"long_{r * len(sources) + i:012d}_keypoints.json")
+    long_frames = repeated_walk(long_dir, LONG_REPEATS)
     inside = runner.inside / "series"
     started = time.monotonic()
     out = runner.run(xvfb + ["sh", str(runner.inside / "gui_clicks.sh"), runner.blender(), str(runner.inside),
@@ -620,7 +617,7 @@ def test_real_blender_series_ui(runner, built_zip, request):
     wall = time.monotonic() - started
     keep_logs(runner, "series_ui", out, work)
     say(request, f"REAL BLENDER '{runner.target}': the series UI stage (Blender with a window, bake, a "
-                 f"{LONG_REPEATS * len(sources)}-frame bake cancelled, scrubbing, flags, export) took "
+                 f"{long_frames}-frame bake cancelled, scrubbing, flags, export) took "
                  f"{wall:.1f} s wall time")
     shots = ROOT / "out" / "screenshots" / runner.target
     shots.mkdir(parents=True, exist_ok=True)
