@@ -20,6 +20,7 @@ import glob
 import io
 import json
 import os
+import stat
 import sys
 
 sys.path[:0] = [os.path.dirname(os.path.abspath(__file__)),  # the scripts beside this one
@@ -398,23 +399,30 @@ path_refusals = {   # name -> (argv, what the one error line must say)
     "out_is_a_fifo": (base + ["--keypoints", kp_dir, "--out", os.path.join(refused_dir, "fifo.blend")],
                       "not a regular file"),
 }
+
+
+def outputs_state() -> dict:
+    """The refused outputs' folder: each file's bytes, a symlink as itself (never followed), the
+    FIFO only by its presence (reading it would block)."""
+    state = {}
+    for name in sorted(os.listdir(refused_dir)):
+        path = os.path.join(refused_dir, name)
+        state[name] = ("link", os.readlink(path)) if os.path.islink(path) else \
+            "fifo" if stat.S_ISFIFO(os.lstat(path).st_mode) else open(path, "rb").read()
+    return state
+
+
 state_before = full_state()
-files_before = {name: (open(os.path.join(refused_dir, name), "rb").read() if os.path.isfile(os.path.join(refused_dir, name))
-                       and not os.path.islink(os.path.join(refused_dir, name)) else os.path.islink(os.path.join(refused_dir, name)))
-                for name in sorted(os.listdir(refused_dir)) if not name.endswith("fifo.blend")}
+files_before = outputs_state()
 inputs_before = folder_state(kp_dir)
 for name, (argv, says) in path_refusals.items():
     err = io.StringIO()
     with contextlib.redirect_stderr(err), contextlib.redirect_stdout(io.StringIO()):
         status = cli.main(argv)
     lines = err.getvalue().strip().splitlines()
-    after = {n: (open(os.path.join(refused_dir, n), "rb").read() if os.path.isfile(os.path.join(refused_dir, n))
-                 and not os.path.islink(os.path.join(refused_dir, n)) else os.path.islink(os.path.join(refused_dir, n)))
-             for n in sorted(os.listdir(refused_dir)) if not n.endswith("fifo.blend")}
     report["refused"][name] = {
         "code": status, "names": says, "lines": lines[-3:],
-        "files_unchanged": after == files_before and folder_state(kp_dir) == inputs_before
-        and os.path.exists(os.path.join(refused_dir, "fifo.blend")),
+        "files_unchanged": outputs_state() == files_before and folder_state(kp_dir) == inputs_before,
         "scene_unchanged": full_state() == state_before}
 
 
