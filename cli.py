@@ -288,7 +288,7 @@ def _temporary(path: str) -> str:
 
 def _write_together(context, rig, targets, first: int, last: int, progress) -> list[str]:
     """Write every output to a temporary file beside its target and, only when all were written,
-    rename them into place together (signals held off while they are renamed).  On any failure
+    rename them into place together.  On any failure
     or cancel every earlier file is byte-identical and no temporary file is left.  ``progress``
     is told after each file (it may raise ``KeyboardInterrupt`` to cancel)."""
     import bpy
@@ -309,10 +309,11 @@ def _write_together(context, rig, targets, first: int, last: int, progress) -> l
             else:
                 export.export(context, rig, temp, kind, first, last)
             progress("write", n + 1, len(wanted))
-        with _signals_held():
-            for temp, path in temps:
-                os.replace(temp, path)
-            temps = []
+        # (a signal now only sets _StopOnSignal's flag, which is no longer looked at: the renames
+        # are never interrupted, and the run has finished)
+        for temp, path in temps:
+            os.replace(temp, path)
+        temps = []
     finally:
         for temp, _ in temps:
             for leftover in (temp, temp + "@"):
@@ -321,31 +322,6 @@ def _write_together(context, rig, targets, first: int, last: int, progress) -> l
                 except FileNotFoundError:
                     pass
     return [path for path, _ in wanted]
-
-
-class _signals_held:
-    """Within: SIGINT and SIGTERM wait (blocked); on leaving, any that came are dropped (the
-    renames are done: the run has finished) and the handlers restored."""
-
-    SIGNALS = tuple(getattr(signal, n) for n in ("SIGINT", "SIGTERM") if hasattr(signal, n))
-
-    def __enter__(self):
-        self.blocked = hasattr(signal, "pthread_sigmask")
-        if self.blocked:
-            signal.pthread_sigmask(signal.SIG_BLOCK, self.SIGNALS)
-        return self
-
-    def __exit__(self, *exc) -> None:
-        if not self.blocked:
-            return
-        try:
-            handlers = [signal.signal(sig, signal.SIG_IGN) for sig in self.SIGNALS]   # drops pending ones
-        except ValueError:                 # not the main thread: nothing was installed here
-            handlers = None
-        signal.pthread_sigmask(signal.SIG_UNBLOCK, self.SIGNALS)
-        if handlers is not None:
-            for sig, handler in zip(self.SIGNALS, handlers):
-                signal.signal(sig, _restorable(handler))
 
 
 def _restorable(handler):
@@ -367,6 +343,8 @@ class _StopOnSignal:
     step (a progress report, between two output files) with :class:`Cancelled` -- never inside
     Blender's own savers, where an exception would be printed as a traceback."""
 
+    SIGNALS = tuple(getattr(signal, n) for n in ("SIGINT", "SIGTERM") if hasattr(signal, n))
+
     def __init__(self, progress):
         self.progress, self.signum, self.saved = progress, None, {}
 
@@ -374,7 +352,7 @@ class _StopOnSignal:
         self.signum = signum
 
     def __enter__(self):
-        for sig in _signals_held.SIGNALS:
+        for sig in self.SIGNALS:
             try:
                 self.saved[sig] = signal.signal(sig, self._caught)
             except ValueError:               # not the main thread (Blender as a module in a thread)
