@@ -122,6 +122,14 @@ def _identity(path: str) -> tuple:
         return ("path", os.path.realpath(path))
 
 
+def _regular(entry: os.DirEntry) -> bool:
+    """A folder entry is a regular file (or a link to one); a looping link is not."""
+    try:
+        return entry.is_file()
+    except OSError:
+        return False
+
+
 def _input_files(args: argparse.Namespace) -> dict[tuple, str]:
     """Every file the batch reads, by :func:`_identity`: the keypoint or photo file or the regular
     files directly in its folder, ``--photo``, ``--map`` and a ``--model`` file."""
@@ -133,7 +141,7 @@ def _input_files(args: argparse.Namespace) -> dict[tuple, str]:
         paths = [value]
         if os.path.isdir(value):
             with os.scandir(value) as entries:
-                paths = [e.path for e in entries if e.is_file()]
+                paths = [e.path for e in entries if _regular(e)]
         for path in paths:
             found.setdefault(_identity(path), f"{option} {path}")
     return found

@@ -16,6 +16,7 @@ import numpy as np
 
 from . import jsonio
 from .errors import InputError, PhotoPoseError
+from .keypoints import checks
 from .model import load_model, preset_names
 from .solve.reconstruct import parse_points, reconstruct
 
@@ -78,7 +79,8 @@ def _reconstruct(args: argparse.Namespace) -> dict[str, Any]:
     if "points" not in doc:
         raise InputError(f"{where}: no 'points'")
     model = load_model(doc["model"])
-    points = parse_points(model, doc["points"], f"{where}: points", args.min_confidence)
+    threshold = jsonio.confidence_threshold(args.min_confidence, "--min-confidence")
+    points = parse_points(model, doc["points"], f"{where}: points", threshold)
     if np.isnan(points).all():
         raise InputError(f"{where}: no joint has a position")
     near_mode = args.near or ("given" if "near" in doc else "auto")
@@ -99,8 +101,8 @@ def _reconstruct(args: argparse.Namespace) -> dict[str, Any]:
         size = doc["image_size"]
         if not isinstance(size, list) or len(size) != 2:
             raise InputError(f"{where}: 'image_size' must be [width, height]")
-        principal = [jsonio.finite_number(size[0], f"{where}: image width") / 2,
-                     jsonio.finite_number(size[1], f"{where}: image height") / 2]
+        width, height = checks.image_size(size[0], size[1], f"{where}: 'image_size'")
+        principal = [width / 2, height / 2]
     result = reconstruct(model, points, s=parse_scale(args.s, "--s", parallel=True), near=near, aspect=aspect, clamp=args.clamp,
                          focal=focal, principal=principal)
     out = result.frame(0)
@@ -152,8 +154,9 @@ def _keypoints(args: argparse.Namespace) -> dict[str, Any]:
     from . import keypoints
 
     series = keypoints.load(args.path, format=args.format, model=args.model,
-                            min_confidence=args.min_confidence, person=_person(args.person),
-                            on_error=args.on_error)
+                            min_confidence=jsonio.confidence_threshold(args.min_confidence, "--min-confidence"),
+                            person=_person(args.person), on_error=args.on_error,
+                            image_size=None if args.image_size is None else checks.parse_image_size(args.image_size))
     seen = ~np.isnan(series.points[..., 0])
     return {"format": series.format, "model": series.model.name, "frames": len(series),
             "first_frame": int(series.frames[0]), "last_frame": int(series.frames[-1]),
@@ -187,6 +190,8 @@ def build_parser() -> argparse.ArgumentParser:
     kp.add_argument("--model", default=None, help="preset name or model file (default: the format's own)")
     kp.add_argument("--min-confidence", type=float, default=None, help="points below it count as missing")
     kp.add_argument("--person", default="largest", help="largest (default), confident, or a person index")
+    kp.add_argument("--image-size", default=None, metavar="WIDTHxHEIGHT",
+                    help="the photos' size in pixels, for files without one (MediaPipe's normalised landmarks)")
     kp.add_argument("--on-error", choices=("stop", "skip"), default="stop",
                     help="stop at the first bad file (default) or skip it with a warning")
     kp.set_defaults(run=_keypoints)
@@ -199,7 +204,8 @@ def main(argv: Sequence[str] | None = None) -> int:
     argv = list(sys.argv[1:] if argv is None else argv)
     try:
         args = build_parser().parse_args(argv)
-        out = args.run(args)
+        with np.errstate(all="ignore"):      # the outputs are checked; no RuntimeWarning beside the message
+            out = args.run(args)
     except UsageError as exc:
         return print_usage_error(exc)
     except PhotoPoseError as exc:

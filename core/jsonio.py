@@ -48,19 +48,17 @@ def loads(text: str, source: str = "<string>") -> Any:
 
 
 def load(path: str | os.PathLike[str]) -> Any:
-    """Read and parse the JSON file at ``path``."""
+    """Read and parse the JSON file at ``path`` (a regular file within the input size cap; a UTF-8
+    byte-order mark is allowed, as in CSV)."""
+    from .readfile import read_text
+
     name = os.fspath(path)
     try:
-        with open(name, encoding="utf-8") as handle:
-            text = handle.read()
-    except FileNotFoundError:
-        raise InputError(f"{name}: no such file") from None
-    except IsADirectoryError:
-        raise InputError(f"{name}: is a directory, expected a JSON file") from None
-    except UnicodeDecodeError as exc:
-        raise JSONFormatError(f"{name}: not UTF-8 text (byte {exc.start})", name) from None
-    except OSError as exc:
-        raise InputError(f"{name}: cannot read ({exc.strerror})") from None
+        text = read_text(name)
+    except InputError as exc:
+        if "not UTF-8" in str(exc):
+            raise JSONFormatError(str(exc), name) from None
+        raise
     return loads(text, name)
 
 
@@ -79,4 +77,14 @@ def finite_number(value: Any, what: str, error: type[PhotoPoseError] = InputErro
         raise error(f"{what}: the number is far too large") from None
     if not math.isfinite(number):
         raise error(f"{what} {value!r} is not a finite number")
+    return number
+
+
+def confidence_threshold(value: Any, what: str = "min_confidence") -> float | None:
+    """A confidence threshold: None, or a finite number from 0 to 1 (confidences are in 0-1)."""
+    if value is None:
+        return None
+    number = finite_number(value, what)
+    if not 0.0 <= number <= 1.0:
+        raise InputError(f"{what} {number:g}: must be from 0 to 1 (confidences are in 0-1)")
     return number

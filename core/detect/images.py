@@ -14,6 +14,7 @@ import zlib
 
 import numpy as np
 
+from .. import readfile
 from ..errors import InputError
 from ..keypoints import files
 
@@ -105,11 +106,7 @@ def _unfilter(raw: np.ndarray, rows: int, stride: int, bpp: int, path: str) -> n
 
 def read_png_size(path: str) -> tuple[int, int]:
     """A PNG file's (width, height) from its header, or an InputError naming the file."""
-    try:
-        with open(path, "rb") as handle:
-            head = handle.read(24)
-    except OSError as error:
-        raise InputError(f"{path}: cannot be read ({error.strerror})") from None
+    head = readfile.read_bytes(path, limit=24)
     if not head.startswith(PNG_SIGNATURE) or head[12:16] != b"IHDR":
         raise InputError(f"{path}: not a PNG file (this command reads PNG; other formats are read "
                          "inside Blender: the batch command's --photos or Detect Joints)")
@@ -118,12 +115,7 @@ def read_png_size(path: str) -> tuple[int, int]:
 
 def read_png(path: str) -> np.ndarray:
     """A PNG file as (H, W, 3) uint8 sRGB (8- or 16-bit, grey, palette, alpha; not interlaced)."""
-    if not os.path.isfile(path):
-        raise InputError(f"{path}: no such image file")
-    if os.path.getsize(path) > MAX_BYTES:
-        raise InputError(f"{path}: {os.path.getsize(path):,} bytes is more than the {MAX_BYTES:,} read")
-    with open(path, "rb") as handle:
-        data = handle.read()
+    data = readfile.read_bytes(path, cap=MAX_BYTES)
     if not data.startswith(PNG_SIGNATURE):
         raise InputError(f"{path}: not a PNG file (this command reads PNG; other formats are read "
                          "inside Blender: the batch command's --photos or Detect Joints)")

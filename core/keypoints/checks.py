@@ -128,6 +128,14 @@ def image_size(width: Any, height: Any, what: str) -> tuple[int, int]:
     return out[0], out[1]
 
 
+def parse_image_size(text: str, option: str = "--image-size") -> tuple[int, int]:
+    """A command line's ``WIDTHxHEIGHT`` (e.g. ``1920x1080``), both positive whole pixels."""
+    parts = text.lower().replace(",", "x").split("x")
+    if len(parts) != 2 or not all(p.strip().isdigit() for p in parts):
+        raise InputError(f"{option} {text!r}: give WIDTHxHEIGHT in pixels, e.g. 1920x1080")
+    return image_size(int(parts[0]), int(parts[1]), f"{option} {text}")
+
+
 def image_size_argument(value: Any) -> tuple[int, int] | None:
     """The ``image_size`` argument: ``None`` or ``(width, height)``."""
     if value is None:

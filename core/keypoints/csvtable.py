@@ -76,8 +76,10 @@ def read(path: str) -> Table:
             if header is None:
                 header, header_line = [c.strip().lower() for c in cells], reader.line_num
                 continue
-            if len(cells) > len(header):
-                raise InputError(f"{path}:{reader.line_num}: {len(cells)} cells but the header has {len(header)}")
+            if len(cells) != len(header):
+                cut = " (a truncated row?)" if len(cells) < len(header) else ""
+                raise InputError(f"{path}:{reader.line_num}: {len(cells)} cells but the header has "
+                                 f"{len(header)}{cut}")
             rows.append((reader.line_num, cells))
     except csv.Error as exc:
         raise InputError(f"{path}:{reader.line_num}: not valid CSV ({exc})") from None

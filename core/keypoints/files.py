@@ -2,10 +2,12 @@
 
 from __future__ import annotations
 
+import errno
 import os
 import re
 from typing import Sequence
 
+from .. import readfile
 from ..errors import InputError
 from .checks import INT64_MAX
 
@@ -34,25 +36,53 @@ def extension(path: str) -> str:
     return os.path.splitext(path)[1].lower()
 
 
-def _directory(name: str, extensions: Sequence[str]) -> list[str]:
+def _entry_kind(entry: os.DirEntry) -> str | None:
+    """None for a regular file (or a link to one); else what the entry is, for the skip warning."""
+    try:
+        if entry.is_file():
+            return None
+        if entry.is_dir():
+            return "a directory"
+        if entry.is_symlink() and not os.path.exists(entry.path):
+            return "a symbolic link to nothing"
+        return readfile.kind_of(entry.stat().st_mode)
+    except OSError as exc:
+        return ("a symbolic link that loops" if exc.errno == errno.ELOOP
+                else f"unreadable ({exc.strerror or exc})")
+
+
+def _directory(name: str, extensions: Sequence[str], skipped: list[str] | None) -> list[str]:
     try:
         entries = sorted(os.scandir(name), key=lambda e: natural_key(e.name))
     except OSError as exc:
         raise InputError(f"{name}: cannot list the directory ({exc.strerror})") from None
-    found = [os.path.join(name, e.name) for e in entries
-             if not e.name.startswith(".") and extension(e.name) in extensions and e.is_file()]
+    found = []
+    for entry in entries:
+        if entry.name.startswith(".") or extension(entry.name) not in extensions:
+            continue
+        kind = _entry_kind(entry)
+        if kind is None:
+            found.append(os.path.join(name, entry.name))
+        elif skipped is not None:
+            skipped.append(f"{os.path.join(name, entry.name)}: skipped: {kind}, not a keypoint file")
     if not found:
         raise InputError(f"{name}: empty directory: no {' or '.join(extensions)} keypoint files in it")
     return found
 
 
-def expand(path: str | os.PathLike | Sequence[str | os.PathLike], extensions: Sequence[str]) -> list[str]:
-    """The files of ``path`` in natural order: itself, a directory's files with ``extensions``, or a list."""
+def expand(path: str | os.PathLike | Sequence[str | os.PathLike], extensions: Sequence[str],
+           skipped: list[str] | None = None) -> list[str]:
+    """The files of ``path`` in natural order: itself, a directory's files with ``extensions``, or a list.
+    A directory's entries with those extensions that are not regular files (folders, FIFOs,
+    devices, dangling or looping symbolic links) are left out and, with ``skipped``, reported
+    there one line each."""
     if isinstance(path, (str, os.PathLike)):
         name = os.fspath(path)
         if os.path.isdir(name):
-            return _directory(name, extensions)
+            return _directory(name, extensions, skipped)
         if not os.path.exists(name):
+            if os.path.islink(name):
+                raise InputError(f"{name}: a symbolic link that loops or points to nothing")
             raise InputError(f"{name}: no such file or directory")
         return [name]
     if not isinstance(path, (list, tuple)):
@@ -82,30 +112,16 @@ def frame_numbers(paths: Sequence[str]) -> tuple[list[int], bool]:
 
 
 def read_text(path: str) -> str:
-    """A text file's contents (UTF-8, a BOM allowed); InputError naming the file otherwise."""
-    try:
-        with open(path, encoding="utf-8-sig", newline="") as handle:
-            return handle.read()
-    except FileNotFoundError:
-        raise InputError(f"{path}: no such file") from None
-    except IsADirectoryError:
-        raise InputError(f"{path}: is a directory, expected a file") from None
-    except UnicodeDecodeError as exc:
-        raise InputError(f"{path}: not UTF-8 text (byte {exc.start})") from None
-    except OSError as exc:
-        raise InputError(f"{path}: cannot read ({exc.strerror})") from None
+    """A text file's contents (UTF-8, a BOM allowed); InputError naming the file otherwise
+    (:func:`core.readfile.read_text`: regular files within the size cap only)."""
+    return readfile.read_text(path)
 
 
 def header_line(path: str, limit: int = 1000) -> str:
-    """The first line that is neither blank nor a ``#`` comment (within ``limit`` lines), for detection."""
-    try:
-        with open(path, encoding="utf-8-sig", errors="replace", newline="") as handle:
-            for _ in range(limit):
-                line = handle.readline(65536)
-                if not line:
-                    break
-                if line.strip() and not line.lstrip().startswith("#"):
-                    return line
-    except OSError as exc:
-        raise InputError(f"{path}: cannot read ({exc.strerror})") from None
+    """The first line that is neither blank nor a ``#`` comment (within ``limit`` lines and the first
+    64 KiB per line), for detection."""
+    text = readfile.read_text(path, limit=1 << 20)
+    for line in text.splitlines(keepends=True)[:limit]:
+        if line.strip() and not line.lstrip().startswith("#"):
+            return line[:65536]
     return ""

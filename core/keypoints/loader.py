@@ -20,6 +20,7 @@ FORMATS: tuple[str, ...] = ("openpose", "coco", "mediapipe", "csv")
 ON_ERROR = ("stop", "skip")
 SKIPPED = "skipped files"
 IGNORED = "files of another format"
+SKIPPED_ENTRIES = "folder entries that are not files"
 
 PathLike = str | os.PathLike
 
@@ -176,12 +177,14 @@ def load(path: PathLike | Sequence[PathLike], format: str = "auto", model: Model
     fmt = _format_argument(format)
     person_choice = _person_argument(person)
     skip = _on_error_argument(on_error)
-    threshold = None if min_confidence is None else jsonio.finite_number(min_confidence, "min_confidence")
+    threshold = jsonio.confidence_threshold(min_confidence)
     size = checks.image_size_argument(image_size)
     target = resolve_model(model, plain_csv.DEFAULT_MODEL) if model is not None or fmt == "csv" else None
     notes = Notes()
     from_directory = isinstance(path, (str, os.PathLike)) and os.path.isdir(path)
-    paths = files.expand(path, EXTENSIONS.get(fmt, ALL_EXTENSIONS))
+    skipped: list[str] = []
+    paths = files.expand(path, EXTENSIONS.get(fmt, ALL_EXTENSIONS), skipped)
+    notes.extend(SKIPPED_ENTRIES, skipped)
     what = _input_name(path, paths)
     first_doc, identified = None, False
     if fmt == "auto":

@@ -28,7 +28,8 @@ def pixel_size(own: tuple[int, int] | None, argument: tuple[int, int] | None, pa
     size = own or argument
     if size is None:
         raise InputError(f"{path}: MediaPipe landmarks are normalised to the image; its size is needed: "
-                         "give image_width and image_height in the file or the image_size argument")
+                         "give image_width and image_height in the file, or the image size (--image-size WIDTHxHEIGHT "
+                         "on a command line, the image_size argument in Python)")
     return size
 
 

@@ -7,6 +7,7 @@ segment or joint and the key at fault.  The format is documented by example in
 
 from __future__ import annotations
 
+from fractions import Fraction
 from typing import Any, Mapping, Sequence
 
 import numpy as np
@@ -14,6 +15,14 @@ import numpy as np
 from .. import jsonio
 from ..errors import ModelError
 from .parts import LEARNED_JOINTS, TORSO_DIRECTIONS, Align, Hinge, Learned, Limit, Prior, Segment, Twist
+
+
+#: Bounds on a model: joints (with midpoints), segments, and each positive segment length
+#: (relative units; the solver squares lengths and pixel spans, which must stay finite).
+#: One frame of a 1,000-joint chain with a joint to infer reconstructs in a few seconds.
+MAX_JOINTS = 1000
+MAX_SEGMENTS = 2000
+MIN_LENGTH, MAX_LENGTH = 1e-6, 1e6
 
 
 def _name(value: Any, what: str, source: str) -> str:
@@ -43,6 +52,13 @@ def parse_fields(data: Any, source: str) -> dict[str, Any]:
     raw_joints = data.get("joints")
     if not isinstance(raw_joints, list) or not raw_joints:
         raise ModelError(f"{where}: 'joints' must be a non-empty list of names")
+    raw_mid = data.get("midpoints", {})
+    raw_segments = data.get("segments")
+    count = len(raw_joints) + (len(raw_mid) if isinstance(raw_mid, dict) else 0)
+    if count > MAX_JOINTS:
+        raise ModelError(f"{where}: {count:,} joints (with midpoints); a model may have at most {MAX_JOINTS:,}")
+    if isinstance(raw_segments, list) and len(raw_segments) > MAX_SEGMENTS:
+        raise ModelError(f"{where}: {len(raw_segments):,} segments; a model may have at most {MAX_SEGMENTS:,}")
     observed: list[str] = []
     for item in raw_joints:
         joint = _name(item, "a joint name", where)
@@ -50,7 +66,6 @@ def parse_fields(data: Any, source: str) -> dict[str, Any]:
             raise ModelError(f"{where}: duplicate joint '{joint}'")
         observed.append(joint)
 
-    raw_mid = data.get("midpoints", {})
     if not isinstance(raw_mid, dict):
         raise ModelError(f"{where}: 'midpoints' must be an object {{joint: [a, b]}}")
     midpoints: dict[str, tuple[str, str]] = {}
@@ -67,16 +82,17 @@ def parse_fields(data: Any, source: str) -> dict[str, Any]:
             raise ModelError(f"{where}: midpoint '{mid}' needs two different other joints")
     _check_midpoint_cycles(midpoints, where)
 
-    raw_segments = data.get("segments")
     if not isinstance(raw_segments, list) or not raw_segments:
         raise ModelError(f"{where}: 'segments' must be a non-empty list")
     segments: list[Segment] = []
+    names: set[str] = set()
     for k, item in enumerate(raw_segments):
         if not isinstance(item, dict):
             raise ModelError(f"{where}: segment #{k + 1} must be an object")
         seg_name = _name(item.get("name"), f"segment #{k + 1} 'name'", where)
-        if any(s.name == seg_name for s in segments):
+        if seg_name in names:
             raise ModelError(f"{where}: duplicate segment '{seg_name}'")
+        names.add(seg_name)
         a, b = _pair(item.get("joints"), f"segment '{seg_name}' 'joints'", where)
         for end in (a, b):
             if end not in everything:
@@ -90,6 +106,9 @@ def parse_fields(data: Any, source: str) -> dict[str, Any]:
         if length < 0 or (length == 0 and not closing):
             raise ModelError(f"{where}: segment '{seg_name}' length must be positive, got {length!r}"
                              + ("" if closing else " (only a closing segment may have length 0)"))
+        if length and not MIN_LENGTH <= length <= MAX_LENGTH:
+            raise ModelError(f"{where}: segment '{seg_name}' length {length:g} is outside {MIN_LENGTH:g} to "
+                             f"{MAX_LENGTH:g} (relative units: choose a unit that keeps the lengths in range)")
         scale = item.get("scale", True)
         if not isinstance(scale, bool):
             raise ModelError(f"{where}: segment '{seg_name}' 'scale' must be true or false")
@@ -103,8 +122,9 @@ def parse_fields(data: Any, source: str) -> dict[str, Any]:
     height = data.get("height")
     if height is not None:
         height = jsonio.finite_number(height, f"{where}: 'height'", ModelError)
-        if height <= 0:
-            raise ModelError(f"{where}: 'height' must be a positive number, got {height!r}")
+        if not MIN_LENGTH <= height <= MAX_LENGTH:
+            raise ModelError(f"{where}: 'height' must be a positive number from {MIN_LENGTH:g} to "
+                             f"{MAX_LENGTH:g}, got {height!r}")
 
     _check_topology(observed, midpoints, segments, root, where)
     prior = _parse_prior(data["prior"], everything, segments, where) if "prior" in data else None
@@ -132,38 +152,67 @@ def _check_midpoint_cycles(midpoints: Mapping[str, tuple[str, str]], where: str)
         visit(mid, [])
 
 
+class _Echelon:
+    """Sparse rows in echelon form (exact fractions), pivot = a row's highest column: the rank of
+    the depth equations of a model of any size in about linear time (a skeleton's rows have two
+    or three entries), where a dense rank per segment took minutes for 1,000 joints."""
+
+    def __init__(self) -> None:
+        self.rows: dict[int, dict[int, Fraction]] = {}
+
+    def reduce(self, row: dict[int, Fraction]) -> dict[int, Fraction]:
+        row = {c: v for c, v in row.items() if v}
+        while row:
+            pivot = max(row)
+            basis = self.rows.get(pivot)
+            if basis is None:
+                return row
+            factor = row[pivot]
+            for c, v in basis.items():
+                value = row.get(c, Fraction(0)) - factor * v
+                if value:
+                    row[c] = value
+                else:
+                    row.pop(c, None)
+        return row
+
+    def add(self, row: dict[int, Fraction]) -> bool:
+        """Add ``row``; False when it depends on the rows already there."""
+        left = self.reduce(row)
+        if not left:
+            return False
+        pivot = max(left)
+        self.rows[pivot] = {c: v / left[pivot] for c, v in left.items()}
+        return True
+
+
 def _check_topology(observed: Sequence[str], midpoints: Mapping[str, tuple[str, str]],
                     segments: Sequence[Segment], root: str, where: str) -> None:
     """Every joint's depth must follow from the tree segments exactly once."""
     joints = list(observed) + list(midpoints)
     index = {name: i for i, name in enumerate(joints)}
-    n = len(joints)
-    rows: list[np.ndarray] = []
+    one, half = Fraction(1), Fraction(1, 2)
 
-    def row(pairs: Sequence[tuple[str, float]]) -> np.ndarray:
-        r = np.zeros(n)
+    def row(pairs: Sequence[tuple[str, Fraction]]) -> dict[int, Fraction]:
+        r: dict[int, Fraction] = {}
         for joint, weight in pairs:
-            r[index[joint]] += weight
+            r[index[joint]] = r.get(index[joint], Fraction(0)) + weight
         return r
 
-    rows.append(row([(root, 1.0)]))
+    rows = _Echelon()
+    rows.add(row([(root, one)]))
     for m, (p, q) in midpoints.items():
-        rows.append(row([(m, 1.0), (p, -0.5), (q, -0.5)]))
-    rank = np.linalg.matrix_rank(np.array(rows))
+        rows.add(row([(m, one), (p, -half), (q, -half)]))
     for seg in segments:
         if seg.closing:
             continue
-        candidate = rows + [row([(seg.b, 1.0), (seg.a, -1.0)])]
-        new_rank = np.linalg.matrix_rank(np.array(candidate))
-        if new_rank == rank:
+        if not rows.add(row([(seg.b, one), (seg.a, -one)])):
             raise ModelError(
                 f"{where}: segment '{seg.name}' ({seg.a}–{seg.b}) closes a loop; "
                 "declare it \"closing\": true")
-        rows, rank = candidate, new_rank
-    if rank < n:
-        _, _, vt = np.linalg.svd(np.array(rows))
-        null = vt[rank:]
-        loose = [joints[i] for i in range(n) if np.abs(null[:, i]).max() > 1e-9]
+    if len(rows.rows) < len(joints):
+        # a joint's depth is fixed exactly when its unit row is in the span of the equations
+        loose = [name for name in joints if rows.reduce({index[name]: one})]
         raise ModelError(f"{where}: joint(s) {', '.join(map(repr, loose))} not connected to the "
                          f"skeleton through non-closing segments")
 

@@ -82,11 +82,15 @@ def rays(pixels: np.ndarray, focal: float, principal: np.ndarray, aspect: float 
     return out
 
 
+#: The focal lengths (pixels) the pinhole solver accepts: squares of rays stay far from overflow.
+MIN_FOCAL, MAX_FOCAL = 1e-3, 1e9
+
+
 def check_camera(focal: float, principal) -> tuple[float, np.ndarray]:
     """A focal length (px, positive, finite) and a principal point (two finite numbers), checked."""
     focal = jsonio.finite_number(focal, "focal length")
-    if focal <= 0:
-        raise InputError(f"focal length must be a positive number of pixels, got {focal!r}")
+    if not MIN_FOCAL <= focal <= MAX_FOCAL:
+        raise InputError(f"focal length must be from {MIN_FOCAL:g} to {MAX_FOCAL:g} pixels, got {focal!r}")
     try:
         centre = np.asarray(principal, dtype=float)
     except (TypeError, ValueError, OverflowError):

@@ -7,7 +7,7 @@ from typing import Any, Mapping, Sequence
 
 import numpy as np
 
-from ..errors import InputError
+from ..errors import InputError, ScaleError
 from ..model import Model
 from .. import jsonio
 from . import occlusion, perspective, solver
@@ -77,7 +77,7 @@ def parse_points(model: Model, points: Mapping[str, Any], where: str = "points",
     if not isinstance(points, Mapping):
         raise InputError(f"{where}: expected an object mapping joint names to [u, v]")
     if min_confidence is not None:
-        min_confidence = jsonio.finite_number(min_confidence, "confidence threshold")
+        min_confidence = jsonio.confidence_threshold(min_confidence, "confidence threshold")
     out = np.full((len(model.observed), 2), np.nan)
     for name, value in points.items():
         if name not in model.observed:
@@ -189,7 +189,8 @@ def reconstruct(model: Model, points: np.ndarray | Sequence, s: Any = "min",
         if confidence is not None:
             seen = solver.image_plane(model, solver.reproject(model, pose[None], scale[f], aspect), aspect)
             confidence[f] = ranking.confidence(model, seen, scale[f:f + 1], near_f[None])[0]
-    return Reconstruction(model, joints, scale, low, limiting, near_b, inferred, scores, confidence=confidence)
+    return _finite(Reconstruction(model, joints, scale, low, limiting, near_b, inferred, scores,
+                                  confidence=confidence))
 
 
 def _perspective(model: Model, pixels: np.ndarray, plane: np.ndarray, s: Any, scale: Any,
@@ -237,5 +238,18 @@ def _perspective(model: Model, pixels: np.ndarray, plane: np.ndarray, s: Any, sc
     confidence = (ranking.confidence(model, plane, ortho_low, near_b)   # in the orthographic approximation
                   if with_confidence else None)
     depth = -camera[:, model.joint_index(model.root), 2]
-    return Reconstruction(model, joints, scale, low, limiting, near_b, inferred, scores, float(focal), confidence,
-                          depth, (float(centre[0]), float(centre[1])))
+    return _finite(Reconstruction(model, joints, scale, low, limiting, near_b, inferred, scores, float(focal),
+                                  confidence, depth, (float(centre[0]), float(centre[1]))))
+
+
+def _finite(result: Reconstruction) -> Reconstruction:
+    """``result``, or :class:`ScaleError` naming the first frame and joint that is not a finite
+    number (no NaN or infinity reaches a rig, a file or JSON)."""
+    bad = ~np.isfinite(result.joints).all(-1)
+    bad_s = ~np.isfinite(result.s)
+    if bad.any() or bad_s.any():
+        f = int(np.flatnonzero(bad.any(-1) | bad_s)[0])
+        joint = result.model.joints[int(np.flatnonzero(bad[f])[0])] if bad[f].any() else "every joint"
+        raise ScaleError(f"frame {f}: joint '{joint}' is not a finite number (s = {result.s[f]:.6g}); the scale, "
+                         "focal length or model lengths are out of range for these keypoints")
+    return result

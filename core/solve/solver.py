@@ -139,6 +139,11 @@ def s_min(model: Model, plane: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     return value, limiting
 
 
+#: The largest ``s / s_min`` a reconstruction accepts (beyond it every segment points along the
+#: camera axis to within a millionth, and squares of ``s`` head for overflow).
+MAX_S_FACTOR = 1e6
+
+
 def check_scale(model: Model, plane: np.ndarray, s: np.ndarray | float, clamp: bool = False,
                 ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Broadcast ``s`` to frames and check ``s >= s_min``.
@@ -150,6 +155,11 @@ def check_scale(model: Model, plane: np.ndarray, s: np.ndarray | float, clamp: b
     scale = as_scale(s, len(lo))
     if (scale <= 0).any():
         raise InputError(f"s must be a positive finite number, got {s!r}")
+    huge = scale > MAX_S_FACTOR * lo
+    if (huge & (lo > 0)).any():
+        f = int(np.flatnonzero(huge & (lo > 0))[0])
+        raise InputError(f"frame {f}: s = {scale[f]:.6g} is more than {MAX_S_FACTOR:.0e} x s_min = {lo[f]:.6g}: "
+                         "every segment would point almost straight at the camera; use an s near s_min")
     below = scale < lo * (1 - ROUNDING)
     if below.any():
         if clamp:
