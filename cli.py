@@ -78,6 +78,9 @@ def _parser() -> argparse.ArgumentParser:
     batch.add_argument("--smooth", type=float, default=0.0, help="Gaussian smoothing over time, in frames")
     batch.add_argument("--min-confidence", type=float, default=0.1,
                        help="points less confident than this are missing and inferred (default 0.1)")
+    batch.add_argument("--image-size", default=None, metavar="WIDTHxHEIGHT",
+                       help="the photos' size in pixels, for keypoint files without one (MediaPipe's "
+                       "normalised landmarks)")
     batch.add_argument("--person", default="largest",
                        help="several people per frame: largest (default), confident, or an index")
     batch.add_argument("--on-error", default="stop", choices=["stop", "skip"],
@@ -198,16 +201,98 @@ OPTION_NAMES = {"smooth": "--smooth", "frame_start": "--frame-start", "frame_ste
 
 
 def batch(args: argparse.Namespace, progress: Callable[[str, int, int], None]) -> dict:
-    """Run the batch; ``progress`` may raise ``KeyboardInterrupt`` to cancel (nothing is written)."""
+    """Run the batch; ``progress`` may raise ``KeyboardInterrupt`` to cancel (nothing is written).
+    The outputs are checked first and claimed for the whole run (:class:`_Claim`)."""
+    start = time.perf_counter()
+    outputs = _outputs(args)
+    with _Claim([path for path in outputs if path is not None]):
+        return _run(args, progress, start, *outputs)
+
+
+class _Claim:
+    """While a batch runs, a lock on ``.NAME.photo-pose.lock`` beside each output: a second batch
+    writing the same file is refused at its start instead of both saying "wrote".  The lock
+    files are removed at the end; one a killed run left behind is unlocked and taken over."""
+
+    def __init__(self, paths: list[str]):
+        self.paths, self.held = paths, []
+
+    @staticmethod
+    def _lock_path(path: str) -> str:
+        folder, name = os.path.split(path)
+        return os.path.join(folder, f".{name}.photo-pose.lock")
+
+    def __enter__(self):
+        try:
+            for path in self.paths:
+                self._take(path)
+        except BaseException:
+            self.__exit__()
+            raise
+        return self
+
+    def _take(self, path: str) -> None:
+        lock = self._lock_path(path)
+        for _ in range(3):          # the holder may remove its lock file between our open and lock
+            try:
+                fd = os.open(lock, os.O_RDWR | os.O_CREAT, 0o644)
+            except OSError as exc:
+                raise InputError(f"{path}: cannot claim it for this run ({lock}: {exc.strerror or exc})") from None
+            if not _lock(fd):
+                os.close(fd)
+                raise InputError(f"{path}: another photo_pose batch is writing it now; wait for it to "
+                                 "finish or choose another output")
+            try:
+                same = os.stat(lock).st_ino == os.fstat(fd).st_ino
+            except OSError:
+                same = False
+            if same:
+                self.held.append((lock, fd))
+                return
+            os.close(fd)            # locked a file already removed: try the new one
+        raise InputError(f"{path}: another photo_pose batch keeps claiming it; choose another output")
+
+    def __exit__(self, *exc) -> None:
+        for lock, fd in reversed(self.held):
+            try:
+                os.remove(lock)
+            except OSError:
+                pass
+            os.close(fd)
+        self.held = []
+
+
+def _lock(fd: int) -> bool:
+    """An exclusive lock on the open file ``fd`` without waiting: False when another process holds it."""
+    try:
+        import fcntl
+    except ImportError:                      # Windows
+        import msvcrt
+        try:
+            msvcrt.locking(fd, msvcrt.LK_NBLCK, 1)
+            return True
+        except OSError:
+            return False
+    try:
+        fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
+        return True
+    except OSError:
+        return False
+
+
+def _run(args: argparse.Namespace, progress: Callable[[str, int, int], None], start: float,
+         out: str | None, bvh: str | None, fbx: str | None) -> dict:
+    """The batch's work once its outputs are checked and claimed."""
     import bpy
 
-    from .bridge import bake, export
+    from .bridge import bake
     from .bridge import rig as rig_io
-    from .core import keypoints
+    from .core import jsonio, keypoints
     from .core import model as core_model
+    from .core.keypoints import checks
 
-    start = time.perf_counter()
-    out, bvh, fbx = _outputs(args)
+    min_confidence = jsonio.confidence_threshold(args.min_confidence, "--min-confidence")
+    image_size = None if args.image_size is None else checks.parse_image_size(args.image_size)
     bake.check_options(OPTION_NAMES, smooth=args.smooth, frame_start=args.frame_start, frame_step=args.step,
                        height_m=args.height, continuity=args.continuity)
     if args.fps is not None and not 1 <= args.fps <= 1000:
@@ -234,8 +319,10 @@ def batch(args: argparse.Namespace, progress: Callable[[str, int, int], None]) -
 
         box = parse_box(args.box)
         fps = float(args.fps or scene.render.fps)
+        if image_size is not None:
+            raise InputError("--image-size is the keypoint files' size: --photos reads each photo's own")
         loaded, runs = detection.detect_files(args.photos, model or core_model.load_model("mediapipe_pose"), box,
-                                              fps, args.min_confidence or None, not args.no_smooth_2d, progress)
+                                              fps, min_confidence or None, not args.no_smooth_2d, progress)
         detected_note = f"detected: {len(loaded)} frames with a person, person detector run {runs}x"
         if args.photo is None and os.path.isdir(args.photos):  # the first photo: its size and EXIF lens
             from .core.detect.images import photos_in
@@ -243,8 +330,8 @@ def batch(args: argparse.Namespace, progress: Callable[[str, int, int], None]) -
     else:
         if args.box is not None:
             raise InputError("--box picks the person for the detector: use it with --photos")
-        loaded = keypoints.load(args.keypoints, args.format, model=model,
-                                min_confidence=args.min_confidence or None, person=person, on_error=args.on_error)
+        loaded = keypoints.load(args.keypoints, args.format, model=model, min_confidence=min_confidence or None,
+                                person=person, on_error=args.on_error, image_size=image_size)
         detected_note = None
     model = loaded.model
     bone_map = None
@@ -474,7 +561,8 @@ def main(argv: Sequence[str] | None = None, progress: Callable[[str, int, int], 
         if argv[0] == "batch" and any(a in ("-h", "--help") for a in argv[1:]):
             parser.parse_args(["batch", "--help"])  # prints the batch help, then exits
         args = parser.parse_args(argv)
-        with _StopOnSignal(progress or Progress(args.quiet)) as steps:
+        # every output is checked for NaN; numpy's RuntimeWarnings would only print beside the message
+        with _StopOnSignal(progress or Progress(args.quiet)) as steps, np.errstate(all="ignore"):
             report = batch(args, steps)
     except SystemExit as done:  # --help
         return int(done.code or 0)

@@ -163,7 +163,8 @@ def check_series(r: dict) -> None:
     assert "--frobnicate" in bad["bad_option"][1] and "below s_min" in bad["bad_scale"][1]
     # refused options with --out, --bvh and --fbx all given, over existing files: exit 2 with one
     # error line naming the option, every output byte-identical, nothing new, the scene as it was
-    assert len(r["refused"]) >= 27         # 19 bad options, 8 outputs that are inputs, each other or no file
+    # 22 bad options; 10 outputs that are inputs, each other, no file or claimed, and a size missing
+    assert len(r["refused"]) == 32, sorted(r["refused"])
     for name, case in r["refused"].items():
         assert case["code"] == 2, (name, case)
         assert len(case["lines"]) == 1 and case["lines"][0].startswith("photo_pose: error:"), (name, case)

@@ -360,6 +360,9 @@ refusals = {   # name -> (extra options, the option the one error line must name
     "box_without_photos": (["--box", "1,2,3,4"], "--box"),
     "lens_unknown": (["--lens", "wide"], "--lens"),
     "focal_zero": (["--focal", "0"], "--focal"),
+    "min_confidence_above_1": (["--min-confidence", "2"], "--min-confidence"),
+    "min_confidence_negative": (["--min-confidence", "-1"], "--min-confidence"),
+    "image_size_zero": (["--image-size", "0x480"], "--image-size"),
 }
 state_before, files_before = full_state(), folder_state(refused_dir)
 report["refused"] = {}
@@ -384,6 +387,10 @@ kp_file = os.path.join(kp_dir, os.path.basename(files[0]))
 os.symlink(outputs["--out"], os.path.join(refused_dir, "link.blend"))
 os.mkfifo(os.path.join(refused_dir, "fifo.blend"))
 base = ["batch", "--model", "taylor_human", "--quiet"]
+mediapipe_file = os.path.join(out_dir, "pose_0001.json")      # normalised landmarks, no image size
+with open(mediapipe_file, "w") as f:
+    json.dump({"landmarks": [{"x": 0.4 + 0.005 * k, "y": 0.2 + 0.02 * k, "z": 0.0, "visibility": 0.9}
+                             for k in range(33)]}, f)
 path_refusals = {   # name -> (argv, what the one error line must say)
     "out_is_the_keypoint_file": (base + ["--keypoints", kp_file, "--out", kp_file], "is an input of this batch"),
     "bvh_is_a_keypoint_file_of_the_folder": (base + ["--keypoints", kp_dir, "--out", outputs["--out"],
@@ -398,6 +405,10 @@ path_refusals = {   # name -> (argv, what the one error line must say)
                          "symbolic link"),
     "out_is_a_fifo": (base + ["--keypoints", kp_dir, "--out", os.path.join(refused_dir, "fifo.blend")],
                       "not a regular file"),
+    "mediapipe_without_image_size": (["batch", "--quiet", "--keypoints", mediapipe_file, "--out",
+                                      outputs["--out"]], "--image-size"),
+    "out_claimed_by_another_run": (base + ["--keypoints", kp_dir] + every_output,
+                                   "another photo_pose batch is writing it now"),
 }
 
 
@@ -417,8 +428,16 @@ files_before = outputs_state()
 inputs_before = folder_state(kp_dir)
 for name, (argv, says) in path_refusals.items():
     err = io.StringIO()
+    claim = None
+    if name == "out_claimed_by_another_run":     # as a concurrent batch holds it (flock is per open file)
+        import fcntl
+        claim = open(os.path.join(refused_dir, ".walk.bvh.photo-pose.lock"), "w")
+        fcntl.flock(claim, fcntl.LOCK_EX | fcntl.LOCK_NB)
     with contextlib.redirect_stderr(err), contextlib.redirect_stdout(io.StringIO()):
         status = cli.main(argv)
+    if claim is not None:
+        claim.close()
+        os.remove(claim.name)
     lines = err.getvalue().strip().splitlines()
     report["refused"][name] = {
         "code": status, "names": says, "lines": lines[-3:],
