@@ -19,6 +19,7 @@ from typing import Callable, Sequence
 import numpy as np
 
 from .core.cli import Parser, parse_scale
+from .core import outputs
 from .core.errors import InputError, PhotoPoseError
 
 PROG = "blender -b [scene.blend] -c photo_pose"
@@ -94,28 +95,6 @@ def _parser() -> argparse.ArgumentParser:
     return parser
 
 
-def _output(path: str | None, option: str) -> str | None:
-    """``path`` made absolute, refused (naming ``option``) unless it can be written as a new or
-    replaced regular file: not empty, its folder there and writable, and no existing folder,
-    symlink, device, FIFO or socket in its place (the batch would replace or block on those)."""
-    if path is None:
-        return None
-    if not path.strip():
-        raise InputError(f"{option} {path!r}: a file name is needed")
-    path = os.path.abspath(path)
-    folder = os.path.dirname(path)
-    if not os.path.isdir(folder):
-        raise InputError(f"{option} {path}: folder {folder} does not exist")
-    if os.path.islink(path):
-        raise InputError(f"{option} {path}: is a symbolic link; name the file itself")
-    if os.path.lexists(path) and not os.path.isfile(path):
-        what = "a folder" if os.path.isdir(path) else "not a regular file (a device, FIFO or socket)"
-        raise InputError(f"{option} {path}: is {what}; outputs must be files")
-    if not os.access(folder, os.W_OK):
-        raise InputError(f"{option} {path}: folder {folder} is not writable")
-    return path
-
-
 def _identity(path: str) -> tuple:
     """What makes two paths the same file: the resolved path, and the inode when it exists."""
     try:
@@ -151,9 +130,9 @@ def _input_files(args: argparse.Namespace) -> dict[tuple, str]:
 
 
 def _outputs(args: argparse.Namespace) -> tuple[str | None, str | None, str | None]:
-    """``--out``, ``--bvh``, ``--fbx`` checked (:func:`_output`), none the same file as another or
+    """``--out``, ``--bvh``, ``--fbx`` checked (:func:`core.outputs.check`), none the same file as another or
     as any input: a batch never overwrites what it reads nor one of its own outputs."""
-    named = [(option, _output(value, option)) for option, value in
+    named = [(option, outputs.check(value, option)) for option, value in
              (("--out", args.out), ("--bvh", args.bvh), ("--fbx", args.fbx))]
     inputs = _input_files(args)
     seen: dict[tuple, str] = {}
@@ -204,9 +183,9 @@ def batch(args: argparse.Namespace, progress: Callable[[str, int, int], None]) -
     """Run the batch; ``progress`` may raise ``KeyboardInterrupt`` to cancel (nothing is written).
     The outputs are checked first and claimed for the whole run (:class:`_Claim`)."""
     start = time.perf_counter()
-    outputs = _outputs(args)
-    with _Claim([path for path in outputs if path is not None]):
-        return _run(args, progress, start, *outputs)
+    paths = _outputs(args)
+    with _Claim([path for path in paths if path is not None]):
+        return _run(args, progress, start, *paths)
 
 
 class _Claim:
@@ -374,13 +353,6 @@ def _run(args: argparse.Namespace, progress: Callable[[str, int, int], None], st
             "camera": lens_note, "lengths": lengths_note, "detected": detected_note}
 
 
-def _temporary(path: str) -> str:
-    """A temporary name beside ``path``, with its extension (Blender's savers keep it)."""
-    folder, name = os.path.split(path)
-    stem, ext = os.path.splitext(name)
-    return os.path.join(folder, f".{stem}.photo-pose-{os.getpid()}{ext}")
-
-
 def _write_together(context, rig, targets, first: int, last: int, progress) -> list[str]:
     """Write every output to a temporary file beside its target and, only when all were written,
     rename them into place together.  On any failure
@@ -394,7 +366,7 @@ def _write_together(context, rig, targets, first: int, last: int, progress) -> l
     temps: list[tuple[str, str]] = []
     try:
         for n, (path, kind) in enumerate(wanted):
-            temp = _temporary(path)
+            temp = outputs.temporary(path)
             temps.append((temp, path))
             if kind == "BLEND":
                 # a copy: the session keeps its own file name; Blender writes TEMP@ and renames it

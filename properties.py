@@ -4,6 +4,7 @@ a list of figures, one per photo, each with its markers' model, near ends, scale
 
 from __future__ import annotations
 
+import math
 import re
 
 import bpy
@@ -13,9 +14,52 @@ from bpy.props import (BoolProperty, CollectionProperty, EnumProperty, FloatProp
 from .bridge import figure, series, single
 from .core.errors import PhotoPoseError
 from .core.model import load_model, preset_names
+from .core.solve import solver
 
 _MODEL_ITEMS = [(name, load_model(name).name.replace("_", " ").title(), load_model(name).description[:200])
                 for name in preset_names()] + [(figure.CUSTOM, "Custom (JSON)", "A model loaded from a JSON file")]
+
+
+#: ``(property group, property)`` whose last value was refused: its update callback is skipped.
+_REFUSED: set[tuple[int, str]] = set()
+
+
+def _refuse(owner, key: str) -> None:
+    _REFUSED.add((owner.as_pointer(), key))
+
+
+def _unless_refused(key: str, update):
+    """``update``, skipped once after a refused assignment of ``key`` (Blender calls it anyway)."""
+
+    def run(self, context):
+        token = (self.as_pointer(), key)
+        if token in _REFUSED:
+            _REFUSED.discard(token)
+            return None
+        return update(self, context)
+
+    return run
+
+
+def _bounded(key: str, default: float, low: float, high: float, update=None) -> dict:
+    """``get``/``set`` for a float property stored under its own name (as Blender stores any
+    property, so saved files read the same): a value that is not a finite number is refused (the
+    property keeps its value and ``update`` is not run; Blender itself would store NaN and turn
+    1e300 into 3.4e38), a finite one is clamped to ``low``-``high`` as Blender clamps its own."""
+
+    def get(self):
+        return self.get(key, default)
+
+    def set(self, value):
+        if math.isfinite(value):
+            self[key] = min(max(float(value), low), high)
+        else:
+            _refuse(self, key)
+
+    options = {"get": get, "set": set, "min": low, "max": high}
+    if update is not None:
+        options["update"] = _unless_refused(key, update)
+    return options
 
 
 def _figure_of(item):
@@ -38,7 +82,8 @@ def _on_length(self, context):
 class PHOTOPOSE_PG_segment(bpy.types.PropertyGroup):
     a: StringProperty(name="First joint")
     b: StringProperty(name="Second joint")
-    length: FloatProperty(name="Length", min=1e-6, soft_min=0.01, precision=3, update=_on_length,
+    length: FloatProperty(name="Length", soft_min=0.01, precision=3,
+                          **_bounded("length", 0.0, 1e-6, 1e6, update=_on_length),
                           description="Relative length of the segment (the model's units)")
     near_b: BoolProperty(name="Second joint nearer", default=True, update=_on_near,
                          description="Which end of the segment is nearer the camera")
@@ -55,6 +100,17 @@ def _on_map_root(self, context):
 
 def _is_armature(self, obj):
     return obj.type == "ARMATURE"
+
+
+def _on_rig(self, context):
+    # the picker lists armatures only (poll), but Python may assign any object: refused here,
+    # the rig before it put back
+    if self.rig is not None and self.rig.type != "ARMATURE":
+        name = self.rig.name
+        self.rig = self.previous_rig
+        self.status = f"'{name}' is not an armature: the rig must be one (the generated rig or your character)"
+    elif self.previous_rig != self.rig:
+        self.previous_rig = self.rig
 
 
 class PHOTOPOSE_PG_bone(bpy.types.PropertyGroup):
@@ -80,7 +136,8 @@ class PHOTOPOSE_PG_constraint(bpy.types.PropertyGroup):
     kind: EnumProperty(name="Kind", items=_KINDS, default="coplanar")
     joints: StringProperty(name="Joints", description="Joint names, separated by commas")
     segments: StringProperty(name="Segments", description="Two segment names, separated by a comma")
-    value: FloatProperty(name="Value", description="Distance (closure) or degrees (angle)")
+    value: FloatProperty(name="Value", description="Distance (closure) or degrees (angle)",
+                         **_bounded("value", 0.0, -1e6, 1e6))
 
 
 class PHOTOPOSE_PG_minimum(bpy.types.PropertyGroup):
@@ -93,11 +150,18 @@ def _get_s(self):
 
 
 def _set_s(self, value):
+    if not math.isfinite(value):
+        self.status = "s must be a finite number of pixels per unit; it is unchanged"
+        _refuse(self, "s")
+        return
     low = figure.s_min(self)
     # the property is float32: s_min read back and written again is a rounding below it, not the
     # user asking for less
     if value < low * (1 - 1e-6):
         self.status = f"s cannot go below s_min = {low:.4g} (set by segment '{figure.limiting(self) or '?'}')"
+    elif low > 0 and value > solver.MAX_S_FACTOR * low:
+        self.status = f"s cannot go above {solver.MAX_S_FACTOR:.0e} x s_min"
+        value = solver.MAX_S_FACTOR * low
     else:
         self.status = ""
     self[figure.S_VALUE] = max(value, low)
@@ -170,9 +234,11 @@ class PHOTOPOSE_PG_figure(bpy.types.PropertyGroup):
     custom_model: StringProperty(name="Custom model", description="The loaded JSON model (kept in the .blend)")
     photo: PointerProperty(name="Photo", type=bpy.types.Object, description="Reference photo (image empty)")
     camera: PointerProperty(name="Camera", type=bpy.types.Object, description="Camera matching the photo")
-    rig: PointerProperty(name="Rig", type=bpy.types.Object, poll=_is_armature,
+    rig: PointerProperty(name="Rig", type=bpy.types.Object, poll=_is_armature, update=_on_rig,
                          description="Armature posed from the photo (the generated rig, or your character: "
                          "then Auto-Map its bones)")
+    previous_rig: PointerProperty(type=bpy.types.Object, options={"HIDDEN"},
+                                  description="The rig before the last assignment (put back if that was refused)")
     bone_map: CollectionProperty(type=PHOTOPOSE_PG_bone)
     map_root: StringProperty(name="Root Bone", update=_on_map_root,
                              description="Bone outside the segments that follows the pelvis (turned by the spine "
@@ -181,22 +247,26 @@ class PHOTOPOSE_PG_figure(bpy.types.PropertyGroup):
     segments: CollectionProperty(type=PHOTOPOSE_PG_segment)
     segment_index: IntProperty(name="Segment")
     s: FloatProperty(name="Scale s", description="Image scale in pixels per model unit (Taylor's s); "
-                     "the pose re-solves live while dragging", get=_get_s, set=_set_s, update=_on_s,
+                     "the pose re-solves live while dragging", get=_get_s, set=_set_s, update=_unless_refused("s", _on_s),
                      min=0.0, soft_min=0.0, precision=4)
-    height: FloatProperty(name="Height", default=1.75, min=0.01, soft_max=5.0, unit="LENGTH",
+    height: FloatProperty(name="Height", default=1.75, soft_max=5.0, unit="LENGTH",
+                          **_bounded("height", 1.75, 0.01, 1000.0),
                           description="Real height of the figure: the generated rig is made this tall; a mapped "
                           "character's own height (Auto-Map reads it), which the photo is scaled to")
     status: StringProperty(name="Status", description="Last message of a live update")
     lens_mode: EnumProperty(name="Lens", items=_LENS_MODES, default="PHOTO", update=_on_lens,
                             description="The camera's lens: the camera becomes a perspective camera with it "
                             "and the rig is posed through it")
-    lens_35mm: FloatProperty(name="Focal Length (35 mm equiv.)", default=26.0, min=0.5, max=5000.0,
-                             subtype="DISTANCE_CAMERA", update=_on_lens,
+    lens_35mm: FloatProperty(name="Focal Length (35 mm equiv.)", default=26.0,
+                             **_bounded("lens_35mm", 26.0, 0.5, 5000.0, update=_on_lens),
+                             subtype="DISTANCE_CAMERA",
                              description="35 mm-equivalent focal length, over the frame's diagonal")
-    lens_mm: FloatProperty(name="Focal Length", default=4.25, min=0.5, max=5000.0, subtype="DISTANCE_CAMERA",
-                           update=_on_lens, description="The lens's real focal length")
-    sensor_mm: FloatProperty(name="Sensor Width", default=5.6, min=0.5, max=500.0, subtype="DISTANCE_CAMERA",
-                             update=_on_lens, description="The sensor's width along the photo's longer side")
+    lens_mm: FloatProperty(name="Focal Length", default=4.25,
+                           **_bounded("lens_mm", 4.25, 0.5, 5000.0, update=_on_lens),
+                           subtype="DISTANCE_CAMERA", description="The lens's real focal length")
+    sensor_mm: FloatProperty(name="Sensor Width", default=5.6,
+                             **_bounded("sensor_mm", 5.6, 0.5, 500.0, update=_on_lens),
+                             subtype="DISTANCE_CAMERA", description="The sensor's width along the photo's longer side")
     series_lengths: EnumProperty(name="Lengths", items=_LENGTH_SOURCES, default="ESTIMATED",
                                  description="The relative lengths a series is solved with")
     constraints: CollectionProperty(type=PHOTOPOSE_PG_constraint)
@@ -215,12 +285,15 @@ class PHOTOPOSE_PG_figure(bpy.types.PropertyGroup):
     overrides: CollectionProperty(type=PHOTOPOSE_PG_override)
     scale_policy: EnumProperty(name="Scale", items=_SCALE_POLICIES, default="min",
                                description="How each frame's s is chosen")
-    height_px: FloatProperty(name="Height in Pixels", default=400.0, min=1.0, subtype="PIXEL",
+    height_px: FloatProperty(name="Height in Pixels", default=400.0, subtype="PIXEL",
+                             **_bounded("height_px", 400.0, 1.0, 1e6),
                              description="The figure's height in the photos (for the From Height scale)")
-    continuity: FloatProperty(name="Continuity", default=1.0, min=0.0, soft_max=10.0,
+    continuity: FloatProperty(name="Continuity", default=1.0, soft_max=10.0,
+                              **_bounded("continuity", 1.0, 0.0, 1000.0),
                               description="How strongly near ends stay the same from frame to frame "
                               "(0: every frame on its own)")
-    smooth: FloatProperty(name="Smoothing", default=0.0, min=0.0, soft_max=10.0,
+    smooth: FloatProperty(name="Smoothing", default=0.0, soft_max=10.0,
+                          **_bounded("smooth", 0.0, 0.0, 1000.0),
                           description="Gaussian smoothing of the joints over time, in frames (0: off)")
     root_motion: BoolProperty(name="Root Motion", default=True,
                               description="The rig's root follows the pelvis across the photo plane")

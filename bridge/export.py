@@ -12,7 +12,28 @@ import os
 
 import bpy
 
+from ..core import outputs
 from ..core.errors import InputError
+
+
+def export_into_place(context: bpy.types.Context, rig: bpy.types.Object, filepath: str, kind: str,
+                      frame_start: int, frame_end: int) -> str:
+    """:func:`export` to the file browser's ``filepath`` (``//`` relative to the .blend, the
+    format's extension added): the path checked first (:func:`core.outputs.check`: a file name,
+    not a folder, in a writable folder), the file written beside it and renamed into place only
+    when complete, so a failed export leaves an existing file byte-identical and nothing new.
+    Returns the absolute path written."""
+    if not filepath.strip() or filepath.endswith(("/", "\\")) or os.path.isdir(bpy.path.abspath(filepath)):
+        raise InputError(f"export to {filepath!r}: choose a file name, not a folder")
+    path = outputs.check(bpy.path.ensure_ext(bpy.path.abspath(filepath), "." + kind.lower()), "export to")
+    temp = outputs.temporary(path)
+    try:
+        export(context, rig, temp, kind, frame_start, frame_end)
+        os.replace(temp, path)
+    finally:
+        if os.path.lexists(temp):
+            os.remove(temp)
+    return path
 
 
 def export(context: bpy.types.Context, rig: bpy.types.Object, path: str, kind: str,

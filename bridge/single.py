@@ -73,11 +73,13 @@ def scale_bounds(fig: Any) -> tuple[Model, np.ndarray, float, str]:
     return model, pixels, low, model.tree[int(limiting[0])].name
 
 
-def _solve(fig: Any, with_confidence: bool = False) -> tuple[Reconstruction, float, str]:
+def _solve(fig: Any, with_confidence: bool = False, near: np.ndarray | None = None
+           ) -> tuple[Reconstruction, float, str]:
     model, pixels, low, limiting = scale_bounds(fig)
     s = max(fig.s, low)
     focal, principal = lens(fig)
-    result = reconstruct(model, pixels, s=s, near=near_flags(fig, model), with_confidence=with_confidence,
+    near = near_flags(fig, model) if near is None else near
+    result = reconstruct(model, pixels, s=s, near=near, with_confidence=with_confidence,
                          focal=focal, principal=principal, known_s_min=None if focal is None else [low])
     return result, low, limiting
 
@@ -191,21 +193,32 @@ def apply_scale(fig: Any, model: Model, s: float) -> None:
         photo_io.fit_camera(fig.id_data, photo, fig.camera, focal)
 
 
-def repose(fig: Any) -> Reconstruction:
-    """Solve and write everything that follows from it: photo size, camera, rig pose."""
-    result, low, limiting = _solve(fig, with_confidence=True)   # the near-end list shows it
+def repose(fig: Any, near: np.ndarray | None = None) -> Reconstruction:
+    """Solve and write everything that follows from it: photo size, camera, rig pose; with
+    ``near``, at those near ends, which become the figure's.  Everything that can fail (the
+    photo, the markers, the solve, the rig) is checked before anything is written."""
+    result, low, limiting = _solve(fig, with_confidence=True, near=near)   # the near-end list shows it
     model = result.model
     s = float(result.s[0])
+    rig = fig.rig
+    posed = rig is not None and rig.name in fig.id_data.objects
+    if posed:
+        bone_map = bonemap_io.driving_map(fig, rig, model)
+        if bone_map is None:
+            rig_io.check_rig(rig, model)
+        elif rig.type != "ARMATURE":
+            raise InputError(f"rig '{rig.name}' is not an armature")
+        else:
+            bone_map.check_bones([b.name for b in rig.data.bones], rig.name)
+    if near is not None:
+        figure.write_near(fig, model, near)
     figure.set_bounds(fig, low, limiting)
     figure.set_near_confidence(fig, {seg.name: float(c) for seg, c in zip(model.tree, result.confidence[0])},
                                result.uncertain(0))
     apply_scale(fig, model, s)
-    rig = fig.rig
-    if rig is not None and rig.name in fig.id_data.objects:
+    if posed:
         world = targets(photo_of(fig), model, result)
-        bone_map = bonemap_io.driving_map(fig, rig, model)
         if bone_map is None:
-            rig_io.check_rig(rig, model)
             rig_io.pose_rig(rig, model, world)
         else:
             bonemap_io.pose(rig, model, bone_map, world)

@@ -24,8 +24,7 @@ class PHOTOPOSE_OT_auto_near_ends(NeedsFigure, bpy.types.Operator):
     def execute(self, context):
         fig = figure.active(context.scene)
         near, score = single.auto_near(fig)
-        figure.write_near(fig, figure.model_of(fig), near)
-        single.repose(fig)
+        single.repose(fig, near=near)           # checks the photo and the rig before it writes
         check = figure.check_first(fig)
         advice = (f"check first: {', '.join(n.replace('_', ' ') for n in check)}" if check
                   else "every clearly foreshortened one is likely right")
@@ -51,9 +50,8 @@ class PHOTOPOSE_OT_ranked_near_ends(NeedsFigure, bpy.types.Operator):
         matches = [k for k in range(len(ranked.scores)) if (ranked.near[k] == current).all()]
         here = matches[0] if matches else -1
         target = min(max(here + self.step, 0), len(ranked.scores) - 1)
-        figure.write_near(fig, model, ranked.near[target])
+        single.repose(fig, near=ranked.near[target])
         figure.set_rank(fig, target + 1)
-        single.repose(fig)
         self.report({"INFO"}, f"choice {target + 1} of {len(ranked.scores)} shown, "
                               f"penalty {ranked.scores[target]:.4f}")
         return {"FINISHED"}
@@ -74,10 +72,11 @@ class PHOTOPOSE_OT_flip_near_end(NeedsFigure, bpy.types.Operator):
         items = fig.segments
         if self.segment not in items:
             raise InputError(f"no segment '{self.segment}' in the near-end list")
-        item = items[self.segment]
-        item["near_b"] = not item.near_b
-        series.record_override(fig, "near", item.name, float(item.near_b), context.scene.frame_current)
-        single.repose(fig)
+        near = figure.near_flags(fig, figure.model_of(fig))
+        k = items.find(self.segment)
+        near[k] = not near[k]
+        single.repose(fig, near=near)           # checks the photo and the rig before it writes
+        series.record_override(fig, "near", self.segment, float(near[k]), context.scene.frame_current)
         return {"FINISHED"}
 
 

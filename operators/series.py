@@ -183,12 +183,13 @@ class PHOTOPOSE_OT_export_animation(bpy.types.Operator, ExportHelper):
     @reports_errors
     def execute(self, context):
         fig = figure.active(context.scene)
-        path = bpy.path.ensure_ext(bpy.path.abspath(self.filepath), "." + self.kind.lower())
         rig = fig.rig
+        if rig.type != "ARMATURE":
+            raise InputError(f"rig '{rig.name}' is not an armature: pick the rig in the Rig panel")
         keyed = [frame for frames in anim.keyed_frames(rig).values() for frame in frames]
         if not keyed:
             raise InputError(f"rig '{rig.name}' has no keys to export: bake the series first")
-        export.export(context, rig, path, self.kind, int(min(keyed)), int(max(keyed)))
+        path = export.export_into_place(context, rig, self.filepath, self.kind, int(min(keyed)), int(max(keyed)))
         self.report({"INFO"}, f"exported {rig.name} frames {int(min(keyed))}-{int(max(keyed))} to {path}")
         return {"FINISHED"}
 

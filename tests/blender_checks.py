@@ -485,3 +485,26 @@ def check_detect(r: dict, fixture: dict) -> None:
                        ("batch_format_with_photos", "--photos detects the joints itself")):
         code, text = r[key]
         assert code == 2 and words in text and "Traceback" not in text, (key, text)
+
+
+#: tests/blender/e2e_refusals.py's cases that are operator calls (an ERROR report or a failed
+#: poll); the others assign a property (the value refused, the assignment itself no error)
+REFUSED_CALLS = ("export_", "_near_ends_", "flip_near_end_", "use_minimum_", "scale_from_height_")
+
+
+def check_refusals(r: dict) -> None:
+    """tests/blender/e2e_refusals.py: every refused call or assignment on a posed figure leaves the
+    objects, pose bones, keys, Photo Pose properties (but the status line) and files as they were."""
+    assert all(v == ["FINISHED"] for v in r["setup"].values()), r["setup"]
+    cases = r["cases"]
+    assert len(cases) == 25, sorted(cases)
+    for name, case in cases.items():
+        assert case["changed"] == [], (name, case)
+        if name.startswith(REFUSED_CALLS) or "_near_end" in name:
+            assert case["outcome"] in (["ERROR"], ["poll"]), (name, case)
+        else:
+            assert case["outcome"] == ["assigned"], (name, case)
+    assert cases["s_nan"]["status"].startswith("s must be a finite number")
+    assert "'Mesh' is not an armature" in cases["rig_is_a_mesh"]["status"]
+    # a good export still works, into place, nothing left beside it
+    assert r["export_ok"] == ["FINISHED"] and r["export_ok_files"] == ["walk.bvh"] and r["export_ok_replaced"]

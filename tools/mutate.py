@@ -344,7 +344,7 @@ MUTANTS: tuple[Mutant, ...] = (
            "the batch writes each output straight over its target: a Ctrl+C between two files leaves a new .blend "
            "beside an old BVH",
            "cli.py",
-           "            temp = _temporary(path)\n",
+           "            temp = outputs.temporary(path)\n",
            "            temp = path\n",
            (sel("tests/bpy/test_batch_signals.py"),)),
     Mutant("output/input-overwritten", "output writing",

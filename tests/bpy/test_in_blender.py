@@ -15,7 +15,8 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from blender_checks import check_camera, check_detect, check_series, check_single_photo, detect_inputs
+from blender_checks import (check_camera, check_detect, check_refusals, check_series, check_single_photo,
+                            detect_inputs)
 from helpers import BPY_PYTHONS as PYTHONS, ROOT
 import core
 from core.solve.reconstruct import parse_points, reconstruct
@@ -92,6 +93,20 @@ def test_single_photo_end_to_end(python, extension_zip, tmp_path):
     assert "Traceback" not in out.stderr, out.stderr[-3000:]
     check_single_photo(json.loads(next(l for l in out.stdout.splitlines()
                                        if l.startswith("RESULT "))[len("RESULT "):]))
+
+
+@pytest.mark.parametrize("python", PYTHONS or [None], ids=lambda p: Path(p).parent.parent.name if p else "none")
+def test_refused_calls_leave_the_scene_as_it_was(python, extension_zip, tmp_path):
+    """On a posed figure: operators refused (the photo deleted, a boneless rig, exports to a folder,
+    nothing, /proc) and property values refused (NaN, infinity, a mesh as the rig) change nothing."""
+    if python is None:
+        pytest.skip("no bpy venv configured (PHOTOPOSE_BPY_PYTHONS): run the suite with tools/test.sh")
+    out = subprocess.run([python, str(ROOT / "tests" / "blender" / "e2e_refusals.py"), str(extension_zip),
+                          str(tmp_path), str(SAMPLE)], capture_output=True, text=True, timeout=600,
+                         cwd=tmp_path)
+    assert out.returncode == 0, out.stdout[-3000:] + out.stderr[-3000:]
+    assert "Traceback" not in out.stderr, out.stderr[-3000:]
+    check_refusals(json.loads(next(l for l in out.stdout.splitlines() if l.startswith("RESULT "))[len("RESULT "):]))
 
 
 @pytest.mark.parametrize("python", PYTHONS or [None], ids=lambda p: Path(p).parent.parent.name if p else "none")
