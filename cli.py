@@ -370,11 +370,15 @@ def _write_together(context, rig, targets, first: int, last: int, progress) -> l
             temps.append((temp, path))
             if kind == "BLEND":
                 # a copy: the session keeps its own file name; Blender writes TEMP@ and renames it
-                bpy.ops.wm.save_as_mainfile(filepath=temp, check_existing=False, copy=True)
+                try:
+                    bpy.ops.wm.save_as_mainfile(filepath=temp, check_existing=False, copy=True)
+                except RuntimeError as exc:          # a full disk, a vanished folder
+                    raise InputError(str(export.failure(exc, f"--out {path}: Blender could not save"))
+                                     .replace(temp, path)) from None
                 if not os.path.isfile(temp):
                     raise InputError(f"--out {path}: Blender did not write the file")
             else:
-                export.export(context, rig, temp, kind, first, last)
+                export.export_as(context, rig, temp, path, kind, first, last)
             progress("write", n + 1, len(wanted))
         # (a signal now only sets _StopOnSignal's flag, which is no longer looked at: the renames
         # are never interrupted, and the run has finished)

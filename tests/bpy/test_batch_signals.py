@@ -1,6 +1,6 @@
 """The batch under SIGINT and SIGTERM at random moments (issue #15's fault test), in bpy 5.0.1.
 
-A 2,400-frame series (the walk's 48 OpenPose files, 50 times) is baked to .blend + BVH + FBX over
+A 10,032-frame series (the walk's 48 OpenPose files, 209 times) is baked to .blend + BVH + FBX over
 outputs that already exist.  Each trial starts a fresh Blender (``tests/blender/batch_once.py``),
 waits until the batch starts, sends SIGINT or SIGTERM after a random delay (seeded) anywhere from
 the first frame to past the end, and checks:
@@ -25,7 +25,7 @@ import pytest
 
 from helpers import BPY_PYTHONS, ROOT, repeated_walk
 
-REPEATS = 50                 # 2,400 frames
+REPEATS = 209                # 10,032 frames
 TRIALS = 20
 
 
