@@ -102,5 +102,7 @@ def test_signals_at_random_moments_leave_every_output_old_or_every_output_new(ex
                 [f"photo_pose: cancelled ({name}); nothing was written"], where
             assert after == before, where                              # all old, byte for byte
             outcomes.append("cancelled")
+        print(f"trial {k:2d}: {signal.Signals(signum).name} after {delay:5.2f} s of {seconds:.2f} -> exit {code} "
+              f"({outcomes[-1]})")                                    # (-s shows the trials)
     # the delays really spread over the run: some trials were cancelled
     assert outcomes.count("cancelled") >= TRIALS // 2, outcomes
