@@ -19,7 +19,7 @@ from pathlib import Path
 from typing import Callable
 
 HERE = Path(__file__).resolve().parent
-sys.path.insert(0, str(HERE.parent))           # helpers, when run as a script
+sys.path[:0] = [str(HERE.parent), str(HERE.parent.parent)]   # helpers and core, when run as a script
 
 import pytest  # noqa: E402
 
