@@ -167,6 +167,17 @@ def _set_s(self, value):
     self[figure.S_VALUE] = max(value, low)
 
 
+def _get_s_factor(self):
+    low = figure.s_min(self)
+    return self.s / low if low > 0 else 1.0
+
+
+def _set_s_factor(self, value):
+    low = figure.s_min(self)
+    if math.isfinite(value) and low > 0:
+        self.s = max(float(value), 1.0) * low        # through s: its checks, override and repose
+
+
 def _on_s(self, context):
     series.record_override(self, "s", "", float(self.s), context.scene.frame_current)
     message = single.safe_repose(self)
@@ -175,8 +186,10 @@ def _on_s(self, context):
 
 
 def _on_model(self, context):
+    # what was made for the old model (bone map, series choices, flags) no longer fits: cleared,
+    # and the status line says so
     try:
-        figure.sync_segments(self, reset_lengths=True)
+        self.status = single.model_switched(self)
     except PhotoPoseError as exc:
         self.status = str(exc)
 
@@ -249,6 +262,10 @@ class PHOTOPOSE_PG_figure(bpy.types.PropertyGroup):
     s: FloatProperty(name="Scale s", description="Image scale in pixels per model unit (Taylor's s); "
                      "the pose re-solves live while dragging", get=_get_s, set=_set_s, update=_unless_refused("s", _on_s),
                      min=0.0, soft_min=0.0, precision=4)
+    s_factor: FloatProperty(name="s / s_min", description="The scale as a factor of its smallest feasible value "
+                            "s_min (1: Taylor's default, the limiting segment in the photo plane); larger: "
+                            "every segment reaches further in depth", get=_get_s_factor, set=_set_s_factor,
+                            min=1.0, max=1e6, soft_min=1.0, soft_max=3.0, step=1, precision=3)
     height: FloatProperty(name="Height", default=1.75, soft_max=5.0, unit="LENGTH",
                           **_bounded("height", 1.75, 0.01, 1000.0),
                           description="Real height of the figure: the generated rig is made this tall; a mapped "

@@ -258,7 +258,7 @@ class SeriesSettings:
         return cls(model, numbers, pixels, confidence, scale=options["s"], continuity=options["continuity"],
                    smooth=fig.smooth, root_motion=fig.root_motion, ground=fig.ground,
                    frame_start=fig.series_start, frame_step=fig.series_step, height_m=fig.height,
-                   rig_name=f"{fig.name}Rig", bone_map=bonemap_io.map_of(fig, model),
+                   rig_name=figure.rig_name(fig), bone_map=bonemap_io.map_of(fig, model),
                    near_overrides=near, s_overrides=s_over, focal=focal, principal=principal,
                    lengths=fig.series_lengths.lower())
 

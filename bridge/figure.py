@@ -34,6 +34,8 @@ key                    what it holds
 
 from __future__ import annotations
 
+import os
+
 from functools import lru_cache
 from typing import Any
 
@@ -194,6 +196,18 @@ def forget_solved(fig: Any) -> None:
 
 
 # ------------------------------------------------------------------ the figure
+def rig_name(fig: Any) -> str:
+    """The name of the rig the panel generates for ``fig``: its photo's name without the file
+    extension, then "Rig" (``Photo Pose walk_000000000000 Rig``)."""
+    stem, ext = os.path.splitext(fig.name)
+    return f"{stem if ext.lower() in IMAGE_EXTENSIONS else fig.name} Rig"
+
+
+#: File extensions a photo's name may end with (dropped from the rig's name).
+IMAGE_EXTENSIONS = frozenset({".png", ".jpg", ".jpeg", ".tif", ".tiff", ".bmp", ".exr", ".webp", ".heic",
+                              ".mp4", ".mov", ".avi", ".mkv", ".webm"})
+
+
 def active_or_none(scene: bpy.types.Scene) -> Any:
     """The scene's active figure (one per photo), or None before the first photo."""
     figures = scene.photo_pose.figures

@@ -47,8 +47,37 @@ def local_to_pixel(photo: bpy.types.Object, local: Vector) -> tuple[float, float
     return local.x * longer + width / 2, height / 2 - local.y * longer
 
 
+#: How far (metres) beside the scene's content a new photo stands: room for the photo (a few
+#: metres once scaled to the figure's height) and for its camera's view of it.
+CLEARANCE_M = 6.0
+#: Object types whose surfaces could stand between a photo's camera and the photo.
+SOLID_TYPES = frozenset({"MESH", "CURVE", "SURFACE", "META", "FONT", "VOLUME", "GPENCIL", "GREASEPENCIL",
+                         "POINTCLOUD", "CURVES", "ARMATURE"})
+
+
+def clear_spot(scene: bpy.types.Scene) -> Vector:
+    """Where a new photo stands so that nothing of the scene is between it and its camera (which
+    looks along +Y at it): the origin in an empty scene, else beside everything solid, along +X
+    (the default cube, the user's set, an earlier figure's photo and rig)."""
+    right = None
+    for obj in scene.objects:
+        if not obj.visible_get():
+            continue
+        if obj.type in SOLID_TYPES:
+            corners = [obj.matrix_world @ Vector(c) for c in obj.bound_box]
+        elif obj.get(PHOTO_KEY):
+            half = 0.5 * max(obj.scale)
+            corners = [obj.matrix_world.translation + Vector((half, 0, 0))]
+        else:
+            continue
+        edge = max(c.x for c in corners)
+        right = edge if right is None else max(right, edge)
+    return Vector((0.0, 0.0, 0.0)) if right is None else Vector((right + CLEARANCE_M, 0.0, 0.0))
+
+
 def create_photo(context: bpy.types.Context, image: bpy.types.Image, size_m: float) -> bpy.types.Object:
-    """An upright image empty showing ``image``, ``size_m`` metres along its longer side."""
+    """An upright image empty showing ``image``, ``size_m`` metres along its longer side, standing
+    clear of the scene's content (:func:`clear_spot`)."""
     photo = bpy.data.objects.new(f"Photo Pose {image.name}", None)
     photo.empty_display_type = "IMAGE"
     photo.data = image
@@ -56,9 +85,27 @@ def create_photo(context: bpy.types.Context, image: bpy.types.Image, size_m: flo
     photo.empty_image_offset = (-0.5, -0.5)
     photo.rotation_euler = (math.pi / 2, 0.0, 0.0)
     photo.scale = (size_m, size_m, size_m)
+    photo.location = clear_spot(context.scene)
     photo[PHOTO_KEY] = True
     context.scene.collection.objects.link(photo)
     return photo
+
+
+def look_through_camera(context: bpy.types.Context, camera: bpy.types.Object | None) -> bool:
+    """Make the 3D viewport the user works in look through ``camera`` (the scene camera), framed
+    to fit; False when there is no such viewport (a script, ``blender -b``)."""
+    area = context.area
+    if camera is None or area is None or area.type != "VIEW_3D":
+        return False
+    space = area.spaces.active
+    region = next((r for r in area.regions if r.type == "WINDOW"), None)
+    if region is None:
+        return False
+    context.scene.camera = camera
+    space.region_3d.view_perspective = "CAMERA"
+    with context.temp_override(area=area, region=region, space_data=space):
+        bpy.ops.view3d.view_center_camera()
+    return True
 
 
 def create_camera(context: bpy.types.Context, photo: bpy.types.Object) -> bpy.types.Object:

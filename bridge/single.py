@@ -125,11 +125,15 @@ def auto_near(fig: Any) -> tuple[np.ndarray, float]:
 
 
 def ranked(fig: Any, top: int = 10) -> ranking.Ranked:
+    """The ``top`` most plausible near-end choices at the current ``s``.  Hidden joints are
+    inferred first, as Auto Near Ends infers them, and the choices ranked on the completed image."""
     model, pixels, low, _ = scale_bounds(fig)
+    s = max(fig.s, low)
     if np.isnan(pixels).any():
-        raise InputError("every joint needs a marker to rank near-end choices")
+        inferred = reconstruct(model, pixels, s=s, near="auto", with_confidence=False)
+        pixels = solver.reproject(model, inferred.joints[:1], inferred.s[:1])[0]
     plane = solver.image_plane(model, pixels[None])
-    return ranking.rank(model, plane[0], max(fig.s, low), top=top)
+    return ranking.rank(model, plane[0], s, top=top)
 
 
 def set_scale(fig: Any, s: float | None = None) -> float:
@@ -159,8 +163,16 @@ def scale_from_height(fig: Any, pixels: float) -> float:
     return s
 
 
-def _names(text: str) -> tuple[str, ...]:
-    return tuple(name.strip() for name in text.split(",") if name.strip())
+def _names(text: str, known: Any = ()) -> tuple[str, ...]:
+    """Comma-separated names as typed; one of ``known`` may also be typed as the panel shows it
+    ("left shoulder", "Left Shoulder" for ``left_shoulder``)."""
+    by_label = {name.replace("_", " ").lower(): name for name in known}
+    out = []
+    for name in (n.strip() for n in text.split(",")):
+        if name:
+            out.append(name if name in known else by_label.get(" ".join(name.replace("_", " ").lower().split()),
+                                                                name))
+    return tuple(out)
 
 
 def scale_from_constraints(fig: Any) -> list:
@@ -171,8 +183,10 @@ def scale_from_constraints(fig: Any) -> list:
     if np.isnan(pixels).any():
         missing = [j for j, row in zip(model.observed, pixels) if row[0] != row[0]]
         raise InputError(f"constraints need every joint; no marker for {', '.join(missing)}")
-    wanted = [core_constraints.Constraint(item.kind, _names(item.joints), _names(item.segments),
-                                          float(item.value)) for item in fig.constraints]
+    segments = [seg.name for seg in model.segments]
+    wanted = [core_constraints.Constraint(item.kind, _names(item.joints, model.joints),
+                                          _names(item.segments, segments), float(item.value))
+              for item in fig.constraints]
     plane = solver.image_plane(model, pixels[None])[0]
     return core_constraints.search(model, plane, near_flags(fig, model), wanted)
 
@@ -290,6 +304,62 @@ def ghost_lines(fig: Any) -> list[tuple[Any, Any]]:
     world = targets(photo_of(fig), model, alt)
     return [(world[seg.a], world[seg.b]) for seg in model.segments
             if moved[model.joint_index(seg.a)] or moved[model.joint_index(seg.b)]]
+
+
+def flip_effect(result: Reconstruction, k: int) -> str:
+    """What flipping tree segment ``k`` did to the pose ``result`` (frame 0), in words: which end
+    came nearer and by how much -- or why nothing visible changed (a segment lying in the photo
+    plane; an end hidden, so the depth of an inferred joint moved)."""
+    model = result.model
+    seg = model.tree[k]
+    a, b = model.joint_index(seg.a), model.joint_index(seg.b)
+    dz = float(result.joints[0, b, 2] - result.joints[0, a, 2])
+    nearer = seg.b if dz > 0 else seg.a
+    hidden = [name for name, j in ((seg.a, a), (seg.b, b)) if result.inferred[0, j]]
+    if abs(dz) < 0.02 * seg.length:
+        return (f"lies in the photo plane (both ends at one depth): flipping it changes nothing; "
+                "its near end matters only when it is foreshortened")
+    note = f" ({', '.join(h.replace('_', ' ') for h in hidden)} hidden: inferred again)" if hidden else ""
+    return (f"{nearer.replace('_', ' ')} is now the nearer end, {abs(dz) / seg.length:.0%} of the segment's "
+            f"length nearer the camera{note}; look from the side to see it")
+
+
+def model_switched(fig: Any) -> str:
+    """After the figure's model changed: clear what was made for the old one -- the bone map,
+    hand-set series choices, the series' flags and last solve, the ranked choice, constraints
+    naming joints the model lacks -- and say what was cleared and what the rig needs ("" when
+    nothing was there)."""
+    model = base_model(fig)
+    before = [item.name for item in fig.segments]
+    sync_segments(fig, reset_lengths=True)
+    if before == [seg.name for seg in model.tree]:
+        return ""                        # the same skeleton (a keypoint file naming the model again)
+    cleared = []
+    for what, items in (("bone map", fig.bone_map), ("hand-set series choice", fig.overrides),
+                        ("series flag", fig.flags), ("scale minimum", fig.minima)):
+        if len(items):
+            cleared.append(f"{len(items)} {what}{'s' if len(items) > 1 and what != 'bone map' else ''}"
+                           if what != "bone map" else f"the bone map ({len(items)} rows)")
+            items.clear()
+    known = set(model.joints)
+    stale = [k for k, item in enumerate(fig.constraints)
+             if not set(_names(item.joints, model.joints)) <= known]
+    for k in reversed(stale):
+        fig.constraints.remove(k)
+    if stale:
+        cleared.append(f"{len(stale)} constraint{'s' if len(stale) > 1 else ''} naming joints it lacks")
+    figure.forget_solved(fig)
+    figure.set_rank(fig, 0)
+    fig.map_root = fig.map_family = ""
+    notes = [f"model is now {model.name}"]
+    if cleared:
+        notes.append("cleared " + ", ".join(cleared))
+    rig = fig.rig
+    if rig is not None and rig.get(rig_io.RIG_KEY) not in (None, model.name):
+        notes.append(f"rig '{rig.name}' was made for {rig[rig_io.RIG_KEY]}: Create Rig again")
+    elif rig is not None and rig.get(rig_io.RIG_KEY) is None:
+        notes.append(f"map '{rig.name}' again (Auto-Map)")
+    return "; ".join(notes) if len(notes) > 1 else ""
 
 
 def safe_repose(fig: Any) -> str:

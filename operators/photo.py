@@ -89,6 +89,7 @@ class PHOTOPOSE_OT_add_photo(bpy.types.Operator, ImportHelper):
         figure.sync_segments(fig)
         camera_io.read_photo(fig, image)
         single.lens_changed(fig)
+        photo_io.look_through_camera(context, camera)     # the user sees the whole photo at once
         what = (f", the first of {len(images)} photos" if len(images) > 1 else
                 f", a movie of {image.frame_duration} frames" if image.source == "MOVIE" else "")
         self.report({"INFO"}, f"added photo {image.name} ({image.size[0]} x {image.size[1]} px{what}); "

@@ -64,8 +64,15 @@ class JointPlacer:
     def header(self) -> str:
         if self.current is None:
             return "Photo Pose: all joints placed. Enter: accept, Ctrl+Z: back, Esc: cancel"
-        return (f"Photo Pose: click {self.current.replace('_', ' ')} ({self.index + 1}/{len(self.joints)})."
+        side = "  (left = the subject's own left)" if self.current.startswith(("left", "right")) else ""
+        return (f"Photo Pose: click {self.current.replace('_', ' ')} ({self.index + 1}/{len(self.joints)}){side}."
                 "  Right-click/Backspace: hidden, Ctrl+Z: back, Enter: accept, Esc: cancel")
+
+
+#: Keys the tool leaves to the viewport: its navigation (Numpad 0 is the camera view).
+VIEW_KEYS = frozenset({"MIDDLEMOUSE", "WHEELUPMOUSE", "WHEELDOWNMOUSE", "TRACKPADPAN", "TRACKPADZOOM",
+                       "HOME", "NUMPAD_PERIOD", "NUMPAD_PLUS", "NUMPAD_MINUS", "NUMPAD_SLASH"}
+                      | {f"NUMPAD_{n}" for n in range(10)})
 
 
 def handle(placer: JointPlacer, kind: str, value: str, ctrl: bool, pixel) -> str:
@@ -74,7 +81,7 @@ def handle(placer: JointPlacer, kind: str, value: str, ctrl: bool, pixel) -> str
     ``pixel`` is the photo pixel under the mouse, or None when the mouse is off the photo.
     """
     if value != "PRESS":
-        return "PASS" if kind in ("MIDDLEMOUSE", "WHEELUPMOUSE", "WHEELDOWNMOUSE", "MOUSEMOVE") else "RUNNING"
+        return "PASS" if kind in VIEW_KEYS or kind == "MOUSEMOVE" else "RUNNING"
     if kind == "ESC":
         placer.cancel()
         return "CANCELLED"
@@ -91,7 +98,7 @@ def handle(placer: JointPlacer, kind: str, value: str, ctrl: bool, pixel) -> str
     if kind in ("RIGHTMOUSE", "BACK_SPACE"):
         placer.skip()
         return "RUNNING"
-    return "PASS" if kind in ("MIDDLEMOUSE", "WHEELUPMOUSE", "WHEELDOWNMOUSE") else "RUNNING"
+    return "PASS" if kind in VIEW_KEYS else "RUNNING"
 
 
 def pixel_under_mouse(context, photo, event):
@@ -137,6 +144,7 @@ class PHOTOPOSE_OT_place_joints(bpy.types.Operator):
         photo = figure.photo_of(fig)
         model = figure.base_model(fig)
         self._placer = JointPlacer(context, photo, model.observed)
+        photo_io.look_through_camera(context, fig.camera)          # the photo in view, framed
         context.area.header_text_set(self._placer.header())
         context.window_manager.modal_handler_add(self)
         return {"RUNNING_MODAL"}

@@ -75,8 +75,10 @@ class PHOTOPOSE_OT_flip_near_end(NeedsFigure, bpy.types.Operator):
         near = figure.near_flags(fig, figure.model_of(fig))
         k = items.find(self.segment)
         near[k] = not near[k]
-        single.repose(fig, near=near)           # checks the photo and the rig before it writes
+        result = single.repose(fig, near=near)  # checks the photo and the rig before it writes
         series.record_override(fig, "near", self.segment, float(near[k]), context.scene.frame_current)
+        why = single.flip_effect(result, k)
+        self.report({"INFO"}, f"{self.segment.replace('_', ' ')}: {why}")
         return {"FINISHED"}
 
 
@@ -218,7 +220,7 @@ class PHOTOPOSE_OT_create_rig(bpy.types.Operator):
         fig = figure.active(context.scene)
         model = figure.model_of(fig)
         single.solve(fig)  # refuse before creating anything when the markers can't be solved
-        rig = rig_io.create_rig(context, model, fig.height, f"Photo Pose {model.name}")
+        rig = rig_io.create_rig(context, model, fig.height, figure.rig_name(fig))
         fig.rig = rig
         if len(fig.bone_map):     # a map for another character: the generated rig drives itself
             bonemap_io.forget_map(fig, figure.base_model(fig))

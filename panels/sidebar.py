@@ -21,10 +21,9 @@ class PHOTOPOSE_UL_segments(bpy.types.UIList):
         check = item.name in figure.check_first(data)
         row.label(text=item.name.replace("_", " "), icon="ERROR" if check else "NONE")
         row.prop(item, "length", text="")
-        row.label(text=(item.b if item.near_b else item.a).replace("_", " "), icon="HIDE_OFF")
+        row.label(text=(item.b if item.near_b else item.a).replace("_", " "))
         sure = figure.near_confidence(data).get(item.name)
-        if sure is not None:
-            row.label(text=f"{sure:.0%}")
+        row.label(text=f"{sure:.0%}" if sure is not None else "")    # a column each row, under its header
         flip = row.operator("photo_pose.flip_near_end", text="", icon="ARROW_LEFTRIGHT")
         flip.segment = item.name
 
@@ -153,10 +152,11 @@ class PHOTOPOSE_PT_joints(_Step, bpy.types.Panel):
         found = figure.person_box(fig)
         if found:
             layout.label(text=f"Detected person: score {found[4]:.2f}", icon="CHECKMARK")
-        row = layout.row(align=True)
-        row.operator("photo_pose.place_joints", icon="RESTRICT_SELECT_OFF")
+        layout.operator("photo_pose.place_joints", icon="RESTRICT_SELECT_OFF")
+        row = layout.row(align=True)        # one button a row: readable at the default sidebar width
         row.operator("photo_pose.import_keypoints", icon="IMPORT")
         row.operator("photo_pose.import_tracks", text="", icon="TRACKER")
+        layout.label(text="Left and right: the subject's own", icon="INFO")
 
 
 class PHOTOPOSE_PT_near_ends(_Step, bpy.types.Panel):
@@ -165,6 +165,10 @@ class PHOTOPOSE_PT_near_ends(_Step, bpy.types.Panel):
     icon = "VIEW_PERSPECTIVE"
 
     def draw_step(self, layout, settings, fig):
+        header = layout.row(align=True)     # the list's columns, as PHOTOPOSE_UL_segments draws them
+        for text in ("Segment", "Length", "Nearer End", "Sure"):
+            header.label(text=text)
+        header.label(text="", icon="BLANK1")
         layout.template_list("PHOTOPOSE_UL_segments", "", fig, "segments", fig, "segment_index", rows=4)
         check = figure.check_first(fig)
         if check:
@@ -186,10 +190,13 @@ class PHOTOPOSE_PT_scale(_Step, bpy.types.Panel):
     icon = "FULLSCREEN_ENTER"
 
     def draw_step(self, layout, settings, fig):
-        layout.prop(fig, "s", slider=False)
         low = figure.s_min(fig)
+        # the control to hold: s / s_min on a slider from 1 (s_min, the left end) to 3, a finger's
+        # drag a small change; the exact s typed below
+        layout.prop(fig, "s_factor", slider=True)
+        layout.prop(fig, "s", slider=False)
         if low:
-            layout.label(text=f"s / s_min = {fig.s / low:.3f}   (s_min {low:.4g}, {figure.limiting(fig)})")
+            layout.label(text=f"s_min {low:.4g}, set by {figure.limiting(fig).replace('_', ' ')}")
         row = layout.row(align=True)
         row.operator("photo_pose.reset_scale", icon="LOOP_BACK")
         row.operator("photo_pose.scale_from_height", icon="EMPTY_SINGLE_ARROW")

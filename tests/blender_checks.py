@@ -508,3 +508,29 @@ def check_refusals(r: dict) -> None:
     assert "'Mesh' is not an armature" in cases["rig_is_a_mesh"]["status"]
     # a good export still works, into place, nothing left beside it
     assert r["export_ok"] == ["FINISHED"] and r["export_ok_files"] == ["walk.bvh"] and r["export_ok_replaced"]
+
+
+def check_first_hour(r: dict) -> None:
+    """tests/blender/e2e_first_hour.py (#14): what the first hour in the sidebar needs, as state."""
+    assert r["factory_objects"] == ["Camera", "Cube", "Light"]
+    assert r["add_photo"] == r["import"] == r["auto"] == r["rig"] == ["FINISHED"], r
+    # the photo stands where nothing solid is between it and its camera (at the origin the cube was)
+    assert r["scene_camera_is_the_photos"] and r["rays_hit"] == [None] * 5, r["rays_hit"]
+    assert r["cube_in_the_way_at_origin"][0] == "Cube"
+    assert r["rig_name"] == "Photo Pose photo Rig"
+    # the scale as a factor of s_min: 1 at s_min, s follows it, never below 1
+    assert r["factor_at_min"] == 1.0 and r["factor_after_0_2"] == 1.0
+    assert abs(r["s_at_factor_1_5"][0] - r["s_at_factor_1_5"][1]) < 1e-5 * r["s_at_factor_1_5"][1]
+    # every flip says what it did, or why nothing visible changed
+    assert "lies in the photo plane" in r["flip_effect_limiting"] and "changes nothing" in r["flip_effect_limiting"]
+    assert "is now the nearer end" in r["flip_effect_foreshortened"]
+    assert r["solve_scale_typed_names"] == ["FINISHED"]           # "left shoulder", "Right Shoulder"
+    assert r["ranked_hidden"] == ["FINISHED"] and r["auto_hidden"] == ["FINISHED"]
+    # a model switch clears what no longer fits and says so; the same model again says nothing
+    status = r["switch_status"]
+    assert status.startswith("model is now chain; cleared 1 hand-set series choice, 1 series flag, 1 constraint")
+    assert "was made for taylor_human: Create Rig again" in status
+    assert r["after_switch"] == {"overrides": 0, "flags": 0, "constraints": 0, "segments": ["link_0", "link_1"]}
+    assert r["same_model_status"] == ""
+    assert r["tool_numpad"] == ["PASS", "PASS", "PASS"]
+    assert "the subject's own left" in r["tool_header_left"] and "subject" not in r["tool_header_nose"]

@@ -15,8 +15,8 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from blender_checks import (check_camera, check_detect, check_refusals, check_series, check_single_photo,
-                            detect_inputs)
+from blender_checks import (check_camera, check_detect, check_first_hour, check_refusals, check_series,
+                            check_single_photo, detect_inputs)
 from helpers import BPY_PYTHONS as PYTHONS, ROOT
 import core
 from core.solve.reconstruct import parse_points, reconstruct
@@ -93,6 +93,19 @@ def test_single_photo_end_to_end(python, extension_zip, tmp_path):
     assert "Traceback" not in out.stderr, out.stderr[-3000:]
     check_single_photo(json.loads(next(l for l in out.stdout.splitlines()
                                        if l.startswith("RESULT "))[len("RESULT "):]))
+
+
+@pytest.mark.parametrize("python", PYTHONS or [None], ids=lambda p: Path(p).parent.parent.name if p else "none")
+def test_the_first_hour_on_the_factory_scene(python, extension_zip, tmp_path):
+    """#14 as state: the photo clear of the default cube, the rig's name, s / s_min, typed names,
+    ranked choices with a hidden joint, what a flip did, a model switch, the tool's Numpad keys."""
+    if python is None:
+        pytest.skip("no bpy venv configured (PHOTOPOSE_BPY_PYTHONS): run the suite with tools/test.sh")
+    out = subprocess.run([python, str(ROOT / "tests" / "blender" / "e2e_first_hour.py"), str(extension_zip),
+                          str(tmp_path), str(SAMPLE)], capture_output=True, text=True, timeout=600)
+    assert out.returncode == 0, out.stdout[-3000:] + out.stderr[-3000:]
+    assert "Traceback" not in out.stderr, out.stderr[-3000:]
+    check_first_hour(json.loads(next(l for l in out.stdout.splitlines() if l.startswith("RESULT "))[len("RESULT "):]))
 
 
 @pytest.mark.parametrize("python", PYTHONS or [None], ids=lambda p: Path(p).parent.parent.name if p else "none")
