@@ -99,6 +99,29 @@ def own_map(rig: bpy.types.Object, model: Model) -> bonemap.BoneMap | None:
     return found
 
 
+def unused_generated(scene: bpy.types.Scene) -> list[bpy.types.Object]:
+    """The rigs Photo Pose generated in ``scene`` that no figure drives any more (left behind when
+    a figure was mapped onto a character, or given a new rig)."""
+    used = {fig.rig.name for fig in scene.photo_pose.figures if fig.rig is not None}
+    return [obj for obj in scene.objects
+            if obj.type == "ARMATURE" and obj.get(RIG_KEY) is not None and obj.name not in used]
+
+
+def remove_rigs(rigs: list[bpy.types.Object]) -> list[str]:
+    """Remove ``rigs`` with their armature data and actions when nothing else uses them; their names."""
+    names = []
+    for rig in rigs:
+        data = rig.data
+        action = rig.animation_data.action if rig.animation_data else None
+        names.append(rig.name)
+        bpy.data.objects.remove(rig)
+        if data is not None and data.users == 0:
+            bpy.data.armatures.remove(data)
+        if action is not None and action.users == 0:
+            bpy.data.actions.remove(action)
+    return names
+
+
 def check_rig(rig: bpy.types.Object, model: Model) -> None:
     """Refuse a per-segment rig that was not generated for ``model`` with its current lengths."""
     if rig.type != "ARMATURE":

@@ -10,7 +10,7 @@ from bpy.props import CollectionProperty, EnumProperty, FloatProperty, IntProper
 from bpy_extras.io_utils import ImportHelper
 
 from ..bridge import camera as camera_io
-from ..bridge import figure, series, single
+from ..bridge import figure, folders, series, single
 from ..bridge import photo as photo_io
 from ..core import jsonio
 from ..core.errors import InputError, PhotoPoseError
@@ -49,6 +49,10 @@ class PHOTOPOSE_OT_add_photo(bpy.types.Operator, ImportHelper):
 
             return [os.path.abspath(os.path.join(folder, n)) for n in sorted(names, key=natural.natural_key)]
         return [os.path.abspath(bpy.path.abspath(self.filepath))]
+
+    def invoke(self, context, event):
+        folders.start_in(self, "photos")         # the folder photos came from last time
+        return ImportHelper.invoke(self, context, event)
 
     @reports_errors
     def execute(self, context):
@@ -94,6 +98,7 @@ class PHOTOPOSE_OT_add_photo(bpy.types.Operator, ImportHelper):
                 f", a movie of {image.frame_duration} frames" if image.source == "MOVIE" else "")
         self.report({"INFO"}, f"added photo {image.name} ({image.size[0]} x {image.size[1]} px{what}); "
                               f"lens: {camera_io.describe(fig)}")
+        folders.remember("photos", paths[0])
         return {"FINISHED"}
 
 
@@ -154,6 +159,10 @@ class PHOTOPOSE_OT_import_keypoints(NeedsFigure, bpy.types.Operator, ImportHelpe
             return folder
         return bpy.path.abspath(self.filepath)
 
+    def invoke(self, context, event):
+        folders.start_in(self, "keypoints")
+        return ImportHelper.invoke(self, context, event)
+
     @reports_errors
     def execute(self, context):
         fig = figure.active(context.scene)
@@ -162,8 +171,11 @@ class PHOTOPOSE_OT_import_keypoints(NeedsFigure, bpy.types.Operator, ImportHelpe
         one_file = isinstance(path, str) and os.path.isfile(path)
         if self.format == "reconstruct" or (self.format == "auto" and one_file and path.lower().endswith(".json")
                                             and _is_reconstruct_json(path)):
-            return self._single(context, fig, photo, path)
-        return self._series(context, fig, photo, path)
+            done = self._single(context, fig, photo, path)
+        else:
+            done = self._series(context, fig, photo, path)
+        folders.remember("keypoints", path if isinstance(path, str) else path[0])
+        return done
 
     def _series(self, context, fig, photo, path):
         from ..core import keypoints
@@ -235,6 +247,10 @@ class PHOTOPOSE_OT_load_model(NeedsFigure, bpy.types.Operator, ImportHelper):
 
     filter_glob: StringProperty(default="*.json", options={"HIDDEN"})
 
+    def invoke(self, context, event):
+        folders.start_in(self, "models")
+        return ImportHelper.invoke(self, context, event)
+
     @reports_errors
     def execute(self, context):
         fig = figure.active(context.scene)
@@ -244,6 +260,7 @@ class PHOTOPOSE_OT_load_model(NeedsFigure, bpy.types.Operator, ImportHelper):
         fig.model = figure.CUSTOM
         figure.sync_segments(fig, reset_lengths=True)
         self.report({"INFO"}, f"model '{model.name}': {len(model.joints)} joints, {len(model.segments)} segments")
+        folders.remember("models", path)
         return {"FINISHED"}
 
 

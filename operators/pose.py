@@ -231,7 +231,28 @@ class PHOTOPOSE_OT_create_rig(bpy.types.Operator):
         return {"FINISHED"}
 
 
+class PHOTOPOSE_OT_remove_unused_rigs(bpy.types.Operator):
+    """Remove the rigs Photo Pose generated that no figure drives any more (after mapping a figure onto
+    your character, or creating a new rig)"""
+
+    bl_idname = "photo_pose.remove_unused_rigs"
+    bl_label = "Remove Unused Rigs"
+    bl_options = {"REGISTER", "UNDO"}
+
+    @classmethod
+    def poll(cls, context):
+        if not rig_io.unused_generated(context.scene):
+            cls.poll_message_set("Every generated rig is in use")
+            return False
+        return True
+
+    def execute(self, context):
+        names = rig_io.remove_rigs(rig_io.unused_generated(context.scene))
+        self.report({"INFO"}, f"removed {', '.join(repr(n) for n in names)}")
+        return {"FINISHED"}
+
+
 classes = (PHOTOPOSE_OT_auto_near_ends, PHOTOPOSE_OT_ranked_near_ends, PHOTOPOSE_OT_flip_near_end,
            PHOTOPOSE_OT_reset_scale, PHOTOPOSE_OT_scale_from_height, PHOTOPOSE_OT_add_constraint,
            PHOTOPOSE_OT_remove_constraint, PHOTOPOSE_OT_solve_scale, PHOTOPOSE_OT_use_minimum,
-           PHOTOPOSE_OT_create_rig)
+           PHOTOPOSE_OT_create_rig, PHOTOPOSE_OT_remove_unused_rigs)

@@ -3,13 +3,14 @@
 
 from __future__ import annotations
 
+import os
 import time
 
 import bpy
 from bpy.props import EnumProperty, StringProperty
 from bpy_extras.io_utils import ExportHelper
 
-from ..bridge import anim, bake, export, figure, series, single
+from ..bridge import anim, bake, export, figure, folders, series, single
 from ..core.errors import InputError, PhotoPoseError
 from .common import TimedSteps, figure_ready, figure_with, reports_errors
 
@@ -180,6 +181,11 @@ class PHOTOPOSE_OT_export_animation(bpy.types.Operator, ExportHelper):
         self.filename_ext = "." + self.kind.lower()
         return super().check(context)
 
+    def invoke(self, context, event):
+        blend = os.path.splitext(os.path.basename(context.blend_data.filepath))[0] or "untitled"
+        folders.start_in(self, "exports", blend + "." + self.kind.lower())
+        return ExportHelper.invoke(self, context, event)
+
     @reports_errors
     def execute(self, context):
         fig = figure.active(context.scene)
@@ -190,6 +196,7 @@ class PHOTOPOSE_OT_export_animation(bpy.types.Operator, ExportHelper):
         if not keyed:
             raise InputError(f"rig '{rig.name}' has no keys to export: bake the series first")
         path = export.export_into_place(context, rig, self.filepath, self.kind, int(min(keyed)), int(max(keyed)))
+        folders.remember("exports", path)
         self.report({"INFO"}, f"exported {rig.name} frames {int(min(keyed))}-{int(max(keyed))} to {path}")
         return {"FINISHED"}
 

@@ -9,6 +9,7 @@ import bpy
 from ..bridge import bonemap as bonemap_io
 from ..bridge import camera as camera_io
 from ..bridge import figure, single
+from ..bridge import rig as rig_io
 
 
 class PHOTOPOSE_UL_segments(bpy.types.UIList):
@@ -221,6 +222,11 @@ class PHOTOPOSE_PT_rig(_Step, bpy.types.Panel):
         layout.prop(fig, "height")
         layout.operator("photo_pose.create_rig", icon="ADD")
         layout.prop(fig, "rig", text="")
+        unused = rig_io.unused_generated(fig.id_data)
+        if unused:                          # left behind by Auto-Map onto a character or a new rig
+            row = layout.row(align=True)
+            row.label(text=f"{len(unused)} generated rig{'s' if len(unused) > 1 else ''} unused", icon="INFO")
+            row.operator("photo_pose.remove_unused_rigs", text="Remove", icon="TRASH")
         if fig.rig is not None and fig.rig.type == "ARMATURE":
             self.draw_map(layout, fig)
 

@@ -534,3 +534,9 @@ def check_first_hour(r: dict) -> None:
     assert r["same_model_status"] == ""
     assert r["tool_numpad"] == ["PASS", "PASS", "PASS"]
     assert "the subject's own left" in r["tool_header_left"] and "subject" not in r["tool_header_nose"]
+    for kind, folder in r["expected_folders"].items():
+        assert r["last_folders"][kind] == folder, (kind, r["last_folders"])
+    assert r["last_folders"]["models"] is None and r["last_folders"]["exports"] is None
+    assert r["remove_unused_before"][0].startswith("ERROR") and "in use" in r["remove_unused_before"][0]
+    assert r["unused"] == [r["rig_name"]] and r["remove_unused"] == ["FINISHED"]
+    assert not r["generated_left"] and r["character_kept"]

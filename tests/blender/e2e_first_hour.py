@@ -134,4 +134,21 @@ out["tool_numpad"] = [place.handle(placer, key, "PRESS", False, None) for key in
 out["tool_header_left"] = placer.header()
 placer.index = 1
 out["tool_header_nose"] = placer.header()
+# file browsers start in the folder last used for their kind (kept in the extension's user folder)
+folders = harness.submodule("bridge.folders")
+out["last_folders"] = {kind: folders.last(kind) for kind in ("photos", "keypoints", "models", "exports")}
+out["expected_folders"] = {"photos": os.path.dirname(os.path.abspath(photo_path)),
+                           "keypoints": os.path.dirname(os.path.abspath(sample))}
+
+# a generated rig left behind (the figure now drives another armature) is offered for removal
+generated = fig.rig.name
+character = bpy.data.objects.new("Character", bpy.data.armatures.new("Character"))
+scene.collection.objects.link(character)
+out["remove_unused_before"] = call(bpy.ops.photo_pose.remove_unused_rigs)     # all in use: poll says so
+fig.rig = character
+rig_io = harness.submodule("bridge.rig")
+out["unused"] = [o.name for o in rig_io.unused_generated(scene)]
+out["remove_unused"] = call(bpy.ops.photo_pose.remove_unused_rigs)
+out["generated_left"] = generated in bpy.data.objects or generated in bpy.data.armatures
+out["character_kept"] = fig.rig == character and "Character" in bpy.data.objects
 print("RESULT " + json.dumps(out))
