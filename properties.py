@@ -70,8 +70,8 @@ def _figure_of(item):
 
 def _on_near(self, context):
     fig = _figure_of(self)
-    series.record_override(fig, "near", self.name, float(self.near_b), context.scene.frame_current)
     fig.status = single.safe_repose(fig)
+    series.record_override(fig, "near", self.name, float(self.near_b), context.scene.frame_current)
 
 
 def _on_length(self, context):

@@ -188,6 +188,9 @@ def record_override(fig: Any, kind: str, segment: str, value: float, frame: int)
             return
     item = fig.overrides.add()
     item.number, item.kind, item.segment, item.value = number, kind, segment, value
+    if figure.SOLVED_FRAMES in fig.keys():    # a baked series: its keys follow at the next bake
+        fig.status = (f"set by hand on keypoint frame {number} ({len(fig.overrides)} in all): "
+                      "Solve & Bake again to key it")
 
 
 def overrides(fig: Any, model: Model) -> dict[str, Any]:
@@ -240,6 +243,13 @@ def show_solved(fig: Any, number: int) -> None:
             item["near_b"] = bool(flag)
     fig[figure.S_MIN] = float(fig[figure.SOLVED_S_MIN][k])
     fig[figure.S_VALUE] = float(fig[figure.SOLVED_S][k])
+    for item in fig.overrides:          # a hand edit made since the solve stays on its frame
+        if item.number != number:
+            continue
+        if item.kind == "near" and item.segment in fig.segments:
+            fig.segments[item.segment]["near_b"] = item.value >= 0.5
+        elif item.kind == "s":
+            fig[figure.S_VALUE] = max(float(item.value), float(fig[figure.S_MIN]))
     if figure.SOLVED_CONFIDENCE in fig.keys():   # the list shows that frame's confidence, not the last pose's
         names = [item.name for item in fig.segments]
         sure = fig[figure.SOLVED_CONFIDENCE][k * count:(k + 1) * count]

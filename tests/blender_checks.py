@@ -180,6 +180,9 @@ def check_series(r: dict) -> None:
     for key in ("add_photo", "import", "bake", "flip", "rebake", "export_bvh", "export_fbx", "jump"):
         assert ui[key][0] == ["FINISHED"], (key, ui[key])
     assert ui["frame_range"] == [1, 48] and ui["photos"] == 48 and ui["photo_at_11"] == "walk_000000000010.png"
+    # a flip on a baked frame: the status says how it reaches the keys, and scrubbing keeps it there
+    assert ui["flip_hint"].startswith("set by hand on keypoint frame 10") and "Solve & Bake again" in ui["flip_hint"]
+    assert ui["flip_kept_on_scrub"]
     assert ui["scrub_marker_error_px"] < 1e-3
     # the photos' EXIF lens: a perspective camera, and the baked rig on the keypoints through it
     assert ui["lens"].startswith("26 mm (35 mm equiv.), from the photo's EXIF") and ui["camera_type"] == "PERSP"

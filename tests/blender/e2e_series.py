@@ -540,6 +540,11 @@ k = [seg.name for seg in model.tree].index("left_forearm")
 before_flip = bool(fig.segments[k].near_b)
 ui["flip"] = run(bpy.ops.photo_pose.flip_near_end, segment="left_forearm")
 ui["overrides"] = [(o.number, o.kind, o.segment, o.value) for o in fig.overrides]
+ui["flip_hint"] = fig.status
+scene.frame_set(21)                       # scrub away and back: the hand edit stays on its frame (#14)
+ui["flip_on_21"] = bool(fig.segments[k].near_b)
+scene.frame_set(11)
+ui["flip_kept_on_scrub"] = bool(fig.segments[k].near_b) == (not before_flip)
 ui["rebake"] = run(bpy.ops.photo_pose.bake_series)
 solved = np.array(fig["series_near"]).reshape(-1, len(model.tree))
 ui["override_kept"] = bool(solved[10, k]) == (not before_flip)

@@ -60,16 +60,17 @@ def setup():
     try:
         doc = json.load(open(sample))
         bpy.context.preferences.view.smooth_view = 0   # views change at once: no transition to wait out
-        cube = bpy.data.objects.get("Cube")  # the startup cube would stand in front of the photo
-        if cube is not None:
-            bpy.data.objects.remove(cube)
+        # the startup cube stays: Add Photo stands the photo clear of it (#14)
+        out["cube_kept"] = bpy.data.objects.get("Cube") is not None
         path = os.path.splitext(sample)[0] + ".png"  # the sample's stand-in photo
         if not os.path.exists(path):
             path = harness.make_photo(os.path.join(work, "photo.png"), *doc["image_size"])
-        bpy.ops.photo_pose.add_photo(filepath=path)
         window, area, region = view3d()
         space = area.spaces.active
-        space.region_3d.view_perspective = "CAMERA"
+        out["view_before_add_photo"] = space.region_3d.view_perspective
+        with bpy.context.temp_override(window=window, area=area, region=region):   # as the sidebar calls it
+            bpy.ops.photo_pose.add_photo(filepath=path)
+        out["view_after_add_photo"] = space.region_3d.view_perspective          # the camera's, by itself
         space.show_region_ui = True  # the sidebar, on the Photo Pose tab: its panel really draws
         with bpy.context.temp_override(window=window, area=area, region=region):
             bpy.ops.view3d.view_center_camera()

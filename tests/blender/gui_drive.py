@@ -8,7 +8,7 @@ step.  ``python3 gui_drive.py WORK`` (the root's system Python; needs xdotool).
 3. click *Auto Near Ends*, then *Create Rig*;
 4. look from the side (Numpad 3), click the rig to select it, frame it (Numpad .);
 5. click a row of the segment list, then that row's flip arrow;
-6. drag the ``s`` field to the right with the mouse (press, move, release).
+6. drag the scale slider (``s / s_min``) 20 px to the right with the mouse (press, move, release).
 
 Where a button is comes from Blender (``locate``, see ``gui_locate.py``); after each step
 Blender records its own state (``record``), which the test asserts on.  Any failure exits
@@ -103,17 +103,17 @@ click(".figures[0].segment_index", "select", "6-select-segment.png",
 click("bpy.ops.photo_pose.flip_near_end(", "flip", "7-flip-near-end.png", row="segment_index",
       operator="photo_pose.flip_near_end")
 
-# 6. Drag the s field: press, move right in small relative steps, release.  Relative moves, as a
-#    mouse makes them: while a number field is dragged Blender hides the pointer and warps it back
-#    into the middle of the window (continuous grab, on by default), so absolute moves would be
-#    counted again after every warp.
-DRAG_PX = 64
-field = find(".figures[0].s")
+# 6. Drag the scale slider (s / s_min) 20 px: press, move right in small relative steps, release.
+#    Relative moves, as a mouse makes them: while a number field is dragged Blender hides the
+#    pointer and warps it back into the middle of the window (continuous grab, on by default), so
+#    absolute moves would be counted again after every warp.  #14: a 20 px drag is a small change.
+DRAG_PX = 20
+field = find(".figures[0].s_factor")
 s_before = ask({"cmd": "record", "step": "before_drag"})["s"]
 xdo("mousemove", *at(field["x"], field["y"]))
 xdo("mousedown", "1")
-for _ in range(DRAG_PX // 8):
-    subprocess.run(["xdotool", "mousemove_relative", "--", "8", "0"], check=True)
+for _ in range(DRAG_PX // 4):
+    subprocess.run(["xdotool", "mousemove_relative", "--", "4", "0"], check=True)
     time.sleep(0.03)
 time.sleep(0.3)
 xdo("mouseup", "1")

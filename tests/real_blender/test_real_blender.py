@@ -505,6 +505,9 @@ def test_real_blender_drives_the_ui(runner, built_zip):
     report = _result(out)                 # no traceback: the sidebar drew at every step without one
     assert "error" not in report, report.get("error")
     assert report["invoke"] == ["RUNNING_MODAL"] and report["tab"] == "Photo Pose"
+    # Add Photo on the startup scene: the cube kept, the viewport looking through the photo's camera
+    assert report["cube_kept"] and report["view_before_add_photo"] == "PERSP"
+    assert report["view_after_add_photo"] == "CAMERA"
     steps = report["steps"]
 
     placed = steps["placed"]
@@ -544,6 +547,7 @@ def test_real_blender_drives_the_ui(runner, built_zip):
     before, drag = steps["before_drag"], steps["drag"]
     assert drag["waited"] and drag["s"] > before["s"] > 0         # dragged right: s grew
     assert before["s"] == pytest.approx(before["s_min"], rel=1e-6)  # from s_min (float32 in the UI)
+    assert drag["drag_px"] == 20 and drag["s"] / drag["s_min"] < 1.25   # a 20 px drag: under 25 % (#14)
     assert drag["pose"] != before["pose"]                         # the rig re-posed live
     assert drag["rig_reprojection_px"] < 0.5                      # and still lies on the markers
     assert drag["near"] == before["near"] and drag["markers"] == before["markers"]
