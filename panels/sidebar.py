@@ -12,20 +12,46 @@ from ..bridge import figure, single
 from ..bridge import rig as rig_io
 
 
+def segment_columns(layout) -> list:
+    """The segment list's five columns (segment, length, nearer end, sure, flip) as fixed
+    fractions of the width, for its header and every row alike: the names get the room."""
+    columns = []
+    rest = layout
+    for factor in (0.38, 0.26, 0.66, 0.5):
+        split = rest.split(factor=factor, align=True)
+        columns.append(split.row(align=True))
+        rest = split
+    columns.append(rest.row(align=True))
+    return columns
+
+
+def wrapped(layout, text: str, icon: str = "NONE", width: int = 38) -> None:
+    """``text`` on as many label lines as it needs at the default sidebar width (a label never wraps)."""
+    line, first = "", True
+    for word in text.split():
+        if line and len(line) + 1 + len(word) > width:
+            layout.label(text=line, icon=icon if first else "BLANK1")
+            line, first = word, False
+        else:
+            line = f"{line} {word}" if line else word
+    if line:
+        layout.label(text=line, icon=icon if first else "BLANK1")
+
+
 class PHOTOPOSE_UL_segments(bpy.types.UIList):
     """Segments with their nearer end and a one-click flip"""
 
     bl_idname = "PHOTOPOSE_UL_segments"
 
     def draw_item(self, context, layout, data, item, icon, active_data, active_property, index=0, flt_flag=0):
-        row = layout.row(align=True)
+        name, length, near, sure_column, flip_column = segment_columns(layout)
         check = item.name in figure.check_first(data)
-        row.label(text=item.name.replace("_", " "), icon="ERROR" if check else "NONE")
-        row.prop(item, "length", text="")
-        row.label(text=(item.b if item.near_b else item.a).replace("_", " "))
+        name.label(text=item.name.replace("_", " "), icon="ERROR" if check else "NONE")
+        length.prop(item, "length", text="")
+        near.label(text=(item.b if item.near_b else item.a).replace("_", " "))
         sure = figure.near_confidence(data).get(item.name)
-        row.label(text=f"{sure:.0%}" if sure is not None else "")    # a column each row, under its header
-        flip = row.operator("photo_pose.flip_near_end", text="", icon="ARROW_LEFTRIGHT")
+        sure_column.label(text=f"{sure:.0%}" if sure is not None else "")    # under its header
+        flip = flip_column.operator("photo_pose.flip_near_end", text="", icon="ARROW_LEFTRIGHT")
         flip.segment = item.name
 
 
@@ -101,7 +127,7 @@ class PHOTOPOSE_PT_main(_Sidebar, bpy.types.Panel):
             row.prop(fig, "sensor_mm")
         box.label(text=camera_io.describe(fig), icon="VIEW_CAMERA")
         if fig.status:
-            layout.label(text=fig.status, icon="ERROR")
+            wrapped(layout, fig.status, icon="ERROR")
 
 
 class _Step(_Sidebar):
@@ -166,14 +192,12 @@ class PHOTOPOSE_PT_near_ends(_Step, bpy.types.Panel):
     icon = "VIEW_PERSPECTIVE"
 
     def draw_step(self, layout, settings, fig):
-        header = layout.row(align=True)     # the list's columns, as PHOTOPOSE_UL_segments draws them
-        for text in ("Segment", "Length", "Nearer End", "Sure"):
-            header.label(text=text)
-        header.label(text="", icon="BLANK1")
+        for column, text in zip(segment_columns(layout.row()), ("Segment", "Length", "Nearer", "Sure", "")):
+            column.label(text=text)         # the list's columns, as PHOTOPOSE_UL_segments draws them
         layout.template_list("PHOTOPOSE_UL_segments", "", fig, "segments", fig, "segment_index", rows=4)
         check = figure.check_first(fig)
         if check:
-            layout.label(text="Check first: " + ", ".join(n.replace("_", " ") for n in check), icon="ERROR")
+            wrapped(layout, "Check first: " + ", ".join(n.replace("_", " ") for n in check), icon="ERROR")
         elif figure.near_confidence(fig):
             layout.label(text="Every clearly foreshortened near end is likely right", icon="CHECKMARK")
         row = layout.row(align=True)
