@@ -31,6 +31,8 @@ import bpy
 
 ROW_STEP = 3      # px between probes down the sidebar (rows are ~20 px at ui_scale 1)
 COLUMN_STEP = 2   # px between probes along a row (icon buttons are ~20 px wide)
+FULL_ROW = 12     # px a button's run spans when it is wholly in view (a ~20 px row, less its borders)
+EDGE = 8          # px a clicked button's middle keeps from the sidebar's top and bottom
 
 
 def probe(window, area, region) -> str | None:
@@ -91,9 +93,17 @@ def locate(window, area, region, want: str, row: str | None = None):
     middle = region.x + region.width // 2
     column = yield from sweep(window, area, region, [(middle, y) for y in range(top, bottom, -ROW_STEP)])
     seen = runs(column, 1)
-    hit = next(((found, middle, (a + b) // 2, (a, b)) for found, a, b in seen if matches(found, want)), None)
+
+    def whole(a: int, b: int) -> bool:
+        # a button cut by the sidebar's top or bottom edge (a short run, its middle near the edge)
+        # is not clicked -- a click there may land on the region's edge: the driver scrolls first
+        mid = (a + b) / 2
+        return abs(a - b) >= FULL_ROW and mid - bottom >= EDGE and top - mid >= EDGE
+
+    hit = next(((found, middle, (a + b) // 2, (a, b)) for found, a, b in seen
+                if matches(found, want) and whole(a, b)), None)
     if hit is None and row is not None:
-        anchor = next(((a + b) // 2 for found, a, b in seen if matches(found, row)), None)
+        anchor = next(((a + b) // 2 for found, a, b in seen if matches(found, row) and whole(a, b)), None)
         if anchor is not None:
             left, right = region.x + 1, region.x + region.width - 2
             line = yield from sweep(window, area, region, [(x, anchor) for x in range(left, right, COLUMN_STEP)])
