@@ -13,11 +13,12 @@ from ..bridge import rig as rig_io
 
 
 def segment_columns(layout) -> list:
-    """The segment list's five columns (segment, length, nearer end, sure, flip) as fixed
-    fractions of the width, for its header and every row alike: the names get the room."""
+    """The segment list's four columns (segment 42 %, nearer end 36 %, sure 12 %, flip) as fixed
+    fractions of the width, for its header and every row alike: the names get the room (the
+    selected segment's length is edited below the list)."""
     columns = []
     rest = layout
-    for factor in (0.38, 0.26, 0.66, 0.5):
+    for factor in (0.42, 0.62, 0.55):
         split = rest.split(factor=factor, align=True)
         columns.append(split.row(align=True))
         rest = split
@@ -44,10 +45,9 @@ class PHOTOPOSE_UL_segments(bpy.types.UIList):
     bl_idname = "PHOTOPOSE_UL_segments"
 
     def draw_item(self, context, layout, data, item, icon, active_data, active_property, index=0, flt_flag=0):
-        name, length, near, sure_column, flip_column = segment_columns(layout)
+        name, near, sure_column, flip_column = segment_columns(layout)
         check = item.name in figure.check_first(data)
         name.label(text=item.name.replace("_", " "), icon="ERROR" if check else "NONE")
-        length.prop(item, "length", text="")
         near.label(text=(item.b if item.near_b else item.a).replace("_", " "))
         sure = figure.near_confidence(data).get(item.name)
         sure_column.label(text=f"{sure:.0%}" if sure is not None else "")    # under its header
@@ -192,9 +192,12 @@ class PHOTOPOSE_PT_near_ends(_Step, bpy.types.Panel):
     icon = "VIEW_PERSPECTIVE"
 
     def draw_step(self, layout, settings, fig):
-        for column, text in zip(segment_columns(layout.row()), ("Segment", "Length", "Nearer", "Sure", "")):
+        for column, text in zip(segment_columns(layout.row()), ("Segment", "Nearer End", "Sure", "")):
             column.label(text=text)         # the list's columns, as PHOTOPOSE_UL_segments draws them
         layout.template_list("PHOTOPOSE_UL_segments", "", fig, "segments", fig, "segment_index", rows=4)
+        if 0 <= fig.segment_index < len(fig.segments):   # the selected segment's relative length
+            item = fig.segments[fig.segment_index]
+            layout.prop(item, "length", text=f"{item.name.replace('_', ' ').title()} Length")
         check = figure.check_first(fig)
         if check:
             wrapped(layout, "Check first: " + ", ".join(n.replace("_", " ") for n in check), icon="ERROR")
