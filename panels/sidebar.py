@@ -50,7 +50,7 @@ class PHOTOPOSE_UL_segments(bpy.types.UIList):
         name.label(text=item.name.replace("_", " "), icon="ERROR" if check else "NONE")
         near.label(text=(item.b if item.near_b else item.a).replace("_", " "))
         sure = figure.near_confidence(data).get(item.name)
-        sure_column.label(text=f"{sure:.0%}" if sure is not None else "")    # under its header
+        sure_column.label(text=f"{100 * sure:.0f}" if sure is not None else "")   # under its "%" header
         flip = flip_column.operator("photo_pose.flip_near_end", text="", icon="ARROW_LEFTRIGHT")
         flip.segment = item.name
 
@@ -192,7 +192,7 @@ class PHOTOPOSE_PT_near_ends(_Step, bpy.types.Panel):
     icon = "VIEW_PERSPECTIVE"
 
     def draw_step(self, layout, settings, fig):
-        for column, text in zip(segment_columns(layout.row()), ("Segment", "Nearer End", "Sure", "")):
+        for column, text in zip(segment_columns(layout.row()), ("Segment", "Nearer End", "%", "")):
             column.label(text=text)         # the list's columns, as PHOTOPOSE_UL_segments draws them
         layout.template_list("PHOTOPOSE_UL_segments", "", fig, "segments", fig, "segment_index", rows=4)
         if 0 <= fig.segment_index < len(fig.segments):   # the selected segment's relative length

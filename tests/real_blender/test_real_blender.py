@@ -20,7 +20,7 @@ In each:
 * the real UI driven with xdotool: joints placed with clicks through the camera view (one
   skipped with a right click), the sidebar's own buttons clicked (Auto Near Ends, Create Rig),
   the view turned to the side with Numpad 3 and framed on the rig (clicked to select it), a row
-  of the segment list clicked and its flip arrow clicked, and the ``s`` field dragged with the
+  of the segment list clicked and its flip arrow clicked, and the ``s / s_min`` slider dragged 20 px with the
   mouse, with a screenshot after each step (kept in ``out/screenshots/<binary>/``);
 * the photo-series workflow through the real UI (``gui_series.py`` inside Blender,
   ``gui_series_drive.py`` with xdotool): the walk's 48 photos and OpenPose folder set up by script,
