@@ -70,8 +70,11 @@ def _figure_of(item):
 
 def _on_near(self, context):
     fig = _figure_of(self)
-    fig.status = single.safe_repose(fig)
+    fig.status = ""
     series.record_override(fig, "near", self.name, float(self.near_b), context.scene.frame_current)
+    message = single.safe_repose(fig)       # an error outranks the baked series' hint
+    if message:
+        fig.status = message
 
 
 def _on_length(self, context):

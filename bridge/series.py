@@ -182,12 +182,12 @@ def record_override(fig: Any, kind: str, segment: str, value: float, frame: int)
     if i < 0:
         return
     number = int(numbers[i])
-    for item in fig.overrides:
-        if item.number == number and item.kind == kind and item.segment == segment:
-            item.value = value
-            return
-    item = fig.overrides.add()
-    item.number, item.kind, item.segment, item.value = number, kind, segment, value
+    item = next((o for o in fig.overrides if o.number == number and o.kind == kind and o.segment == segment),
+                None)
+    if item is None:
+        item = fig.overrides.add()
+        item.number, item.kind, item.segment = number, kind, segment
+    item.value = value
     if figure.SOLVED_FRAMES in fig.keys():    # a baked series: its keys follow at the next bake
         fig.status = (f"set by hand on keypoint frame {number} ({len(fig.overrides)} in all): "
                       "Solve & Bake again to key it")

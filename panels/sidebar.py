@@ -13,12 +13,12 @@ from ..bridge import rig as rig_io
 
 
 def segment_columns(layout) -> list:
-    """The segment list's four columns (segment 42 %, nearer end 36 %, sure 12 %, flip) as fixed
+    """The segment list's four columns (segment 40 %, nearer end 35 %, sure 15 %, flip) as fixed
     fractions of the width, for its header and every row alike: the names get the room (the
     selected segment's length is edited below the list)."""
     columns = []
     rest = layout
-    for factor in (0.42, 0.62, 0.55):
+    for factor in (0.40, 0.58, 0.60):
         split = rest.split(factor=factor, align=True)
         columns.append(split.row(align=True))
         rest = split
@@ -50,7 +50,7 @@ class PHOTOPOSE_UL_segments(bpy.types.UIList):
         name.label(text=item.name.replace("_", " "), icon="ERROR" if check else "NONE")
         near.label(text=(item.b if item.near_b else item.a).replace("_", " "))
         sure = figure.near_confidence(data).get(item.name)
-        sure_column.label(text=f"{100 * sure:.0f}" if sure is not None else "")   # under its "%" header
+        sure_column.label(text=f"{sure:.0%}" if sure is not None else "")    # under its header
         flip = flip_column.operator("photo_pose.flip_near_end", text="", icon="ARROW_LEFTRIGHT")
         flip.segment = item.name
 
@@ -192,7 +192,7 @@ class PHOTOPOSE_PT_near_ends(_Step, bpy.types.Panel):
     icon = "VIEW_PERSPECTIVE"
 
     def draw_step(self, layout, settings, fig):
-        for column, text in zip(segment_columns(layout.row()), ("Segment", "Nearer End", "%", "")):
+        for column, text in zip(segment_columns(layout.row()), ("Segment", "Nearer End", "Sure", "")):
             column.label(text=text)         # the list's columns, as PHOTOPOSE_UL_segments draws them
         layout.template_list("PHOTOPOSE_UL_segments", "", fig, "segments", fig, "segment_index", rows=4)
         if 0 <= fig.segment_index < len(fig.segments):   # the selected segment's relative length
