@@ -82,17 +82,22 @@ def test_installed_extension_runs_its_core_and_unregisters_cleanly(python, exten
     assert np.abs(got - want).max() < 1e-9 * model.height
 
 
+def _script_result(python: str, script: str, *args, cwd=None) -> dict:
+    """Run ``tests/blender/SCRIPT ARGS...`` in ``python`` (a bpy venv): it must exit 0 with no
+    traceback on stderr; its one ``RESULT {json}`` line, parsed."""
+    out = subprocess.run([python, str(ROOT / "tests" / "blender" / script), *map(str, args)], capture_output=True,
+                         text=True, timeout=600, cwd=cwd)
+    assert out.returncode == 0, out.stdout[-3000:] + out.stderr[-3000:]
+    assert "Traceback" not in out.stderr, out.stderr[-3000:]
+    return json.loads(next(l for l in out.stdout.splitlines() if l.startswith("RESULT "))[len("RESULT "):])
+
+
 @pytest.mark.parametrize("python", PYTHONS or [None], ids=lambda p: Path(p).parent.parent.name if p else "none")
 def test_single_photo_end_to_end(python, extension_zip, tmp_path):
     """add photo -> import keypoints -> auto near ends -> create rig, the slider, save/reload, bad input."""
     if python is None:
         pytest.skip("no bpy venv configured (PHOTOPOSE_BPY_PYTHONS): run the suite with tools/test.sh")
-    out = subprocess.run([python, str(ROOT / "tests" / "blender" / "e2e_single_photo.py"), str(extension_zip),
-                          str(tmp_path), str(SAMPLE)], capture_output=True, text=True, timeout=600)
-    assert out.returncode == 0, out.stdout[-3000:] + out.stderr[-3000:]
-    assert "Traceback" not in out.stderr, out.stderr[-3000:]
-    check_single_photo(json.loads(next(l for l in out.stdout.splitlines()
-                                       if l.startswith("RESULT "))[len("RESULT "):]))
+    check_single_photo(_script_result(python, "e2e_single_photo.py", extension_zip, tmp_path, SAMPLE))
 
 
 @pytest.mark.parametrize("python", PYTHONS or [None], ids=lambda p: Path(p).parent.parent.name if p else "none")
@@ -101,11 +106,7 @@ def test_the_first_hour_on_the_factory_scene(python, extension_zip, tmp_path):
     ranked choices with a hidden joint, what a flip did, a model switch, the tool's Numpad keys."""
     if python is None:
         pytest.skip("no bpy venv configured (PHOTOPOSE_BPY_PYTHONS): run the suite with tools/test.sh")
-    out = subprocess.run([python, str(ROOT / "tests" / "blender" / "e2e_first_hour.py"), str(extension_zip),
-                          str(tmp_path), str(SAMPLE)], capture_output=True, text=True, timeout=600)
-    assert out.returncode == 0, out.stdout[-3000:] + out.stderr[-3000:]
-    assert "Traceback" not in out.stderr, out.stderr[-3000:]
-    check_first_hour(json.loads(next(l for l in out.stdout.splitlines() if l.startswith("RESULT "))[len("RESULT "):]))
+    check_first_hour(_script_result(python, "e2e_first_hour.py", extension_zip, tmp_path, SAMPLE))
 
 
 @pytest.mark.parametrize("python", PYTHONS or [None], ids=lambda p: Path(p).parent.parent.name if p else "none")
@@ -114,12 +115,7 @@ def test_refused_calls_leave_the_scene_as_it_was(python, extension_zip, tmp_path
     nothing, /proc) and property values refused (NaN, infinity, a mesh as the rig) change nothing."""
     if python is None:
         pytest.skip("no bpy venv configured (PHOTOPOSE_BPY_PYTHONS): run the suite with tools/test.sh")
-    out = subprocess.run([python, str(ROOT / "tests" / "blender" / "e2e_refusals.py"), str(extension_zip),
-                          str(tmp_path), str(SAMPLE)], capture_output=True, text=True, timeout=600,
-                         cwd=tmp_path)
-    assert out.returncode == 0, out.stdout[-3000:] + out.stderr[-3000:]
-    assert "Traceback" not in out.stderr, out.stderr[-3000:]
-    check_refusals(json.loads(next(l for l in out.stdout.splitlines() if l.startswith("RESULT "))[len("RESULT "):]))
+    check_refusals(_script_result(python, "e2e_refusals.py", extension_zip, tmp_path, SAMPLE, cwd=tmp_path))
 
 
 @pytest.mark.parametrize("python", PYTHONS or [None], ids=lambda p: Path(p).parent.parent.name if p else "none")
