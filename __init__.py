@@ -3,13 +3,13 @@
 
 Registration lives here and only here: every submodule exposes a ``classes``
 tuple; :func:`register` registers them in order, then adds ``Scene.photo_pose`` and
-the viewport's ghost overlay, the series' frame-change handler and the
+the viewport's ghost and side-view overlay, the F key, the series' frame-change handler and the
 ``photo_pose`` command-line command (``blender -c photo_pose``);
 :func:`unregister` does exactly the reverse.  The solver itself is the
 Blender-free ``core`` package; ``bridge`` converts between the two worlds.
 """
 
-from . import operators, overlay, panels, properties
+from . import keymaps, operators, overlay, panels, properties
 
 _modules = (properties, operators, panels)
 _cli_handle = None
@@ -27,6 +27,7 @@ def register():
         bpy.utils.register_class(cls)
     properties.register_properties()
     overlay.register_overlay()
+    keymaps.register_keymaps()
     from .bridge import series
 
     series.register_handlers()
@@ -46,6 +47,7 @@ def unregister():
     from .bridge import series
 
     series.unregister_handlers()
+    keymaps.unregister_keymaps()
     overlay.unregister_overlay()
     properties.unregister_properties()
     for cls in reversed(list(_classes())):

@@ -1,7 +1,9 @@
 # SPDX-License-Identifier: GPL-3.0-or-later
-"""Viewport drawings: the depth-ambiguity ghost (a faint drawing of where the selected segment's
-limb would go if its near end were flipped), and the person boxes of Detect Joints (the box the
-user drew, white; the detected person's, green)."""
+"""Viewport drawings: the depth-ambiguity ghost (a magenta drawing of where the selected segment's
+limb would go if its near end were flipped), the side-view inset (the pose and that ghost seen
+from the side, in the corner of every 3D view: depth is what a flip changes, and the camera view
+where the user works cannot show it), and the person boxes of Detect Joints (the box the user
+drew, white; the detected person's, green)."""
 
 from __future__ import annotations
 
@@ -10,14 +12,21 @@ import bpy
 from .bridge import figure, single
 from .core.errors import PhotoPoseError
 
-_handle = None
-GHOST_COLOR = (1.0, 0.55, 0.1, 0.45)
+_handles: list = []
+GHOST_COLOR = (1.0, 0.25, 0.85, 0.85)      # magenta: unlike Blender's selection orange
+POSE_COLOR = (0.55, 0.8, 1.0, 0.95)
+HIDDEN_COLOR = (0.55, 0.8, 1.0, 0.35)      # a segment ending in an inferred (hidden) joint
+SELECTED_COLOR = (1.0, 0.85, 0.2, 1.0)
 PICK_COLOR = (1.0, 1.0, 1.0, 0.9)
 PERSON_COLOR = (0.2, 0.9, 0.35, 0.8)
-#: The last ghost drawn, ``(its single.ghost_key, its lines)``: redraws reuse it until something changes.
-_last: list = [None, []]
-
-
+INSET_BACK = (0.08, 0.08, 0.09, 0.82)
+INSET_TEXT = (0.9, 0.9, 0.9, 1.0)
+#: The inset's size and margin in pixels at a UI scale of 1.
+INSET_SIZE = (190, 220)
+INSET_MARGIN = 12
+#: The last flip drawn, ``(its single.ghost_key, its single.FlipView, its world lines)``: redraws
+#: reuse it until something changes.
+_last: list = [None, None, []]
 def box_lines(fig) -> list[tuple[tuple[float, float, float, float], list]]:
     """(colour, world-space line segments) of the figure's person boxes on its photo."""
     from .bridge import photo as photo_io
@@ -36,54 +45,175 @@ def box_lines(fig) -> list[tuple[tuple[float, float, float, float], list]]:
     return out
 
 
-def _draw_lines(colour, lines, width: float) -> None:
+def _ui_scale() -> float:
+    return bpy.context.preferences.system.ui_scale
+
+
+def inset_rect(area, region) -> tuple[float, float, float, float]:
+    """The side-view inset's ``(x, y, width, height)`` in ``region`` pixels (origin bottom left):
+    the bottom-left corner, clear of the toolbar, an asset shelf and the last operator's panel
+    (Adjust Last Operation) when they overlap the view."""
+    scale = _ui_scale()
+    margin = INSET_MARGIN * scale
+    left = bottom = margin
+    for other in area.regions:
+        if other.width <= 1 or other.height <= 1:
+            continue
+        if other.type == "TOOLS" and other.x <= region.x + 1:
+            left += other.width
+        elif other.type in ("ASSET_SHELF", "ASSET_SHELF_HEADER") and other.y <= region.y + 1:
+            bottom += other.height
+        elif other.type == "HUD":
+            bottom = max(bottom, other.y - region.y + other.height + margin)
+    return left, bottom, INSET_SIZE[0] * scale, INSET_SIZE[1] * scale
+
+
+def inset_drawing(view: single.FlipView, rect: tuple[float, float, float, float]) -> dict:
+    """What the inset draws for ``view`` in ``rect``, in region pixels: ``{"lines": [(colour,
+    width, [(p, q), ...]), ...], "texts": [(x, y, text), ...], "camera": triangle}``.  The
+    pose's segments (those ending in a hidden joint fainter), the selected segment in yellow,
+    what its flip would move in magenta; depth runs left to right away from the camera, which
+    sits at the left edge; both poses share one scale that fits them."""
+    x, y, w, h = rect
+    scale = _ui_scale()
+    pad, title = 10 * scale, 18 * scale
+    box = (x + pad + 14 * scale, y + pad + title, x + w - pad, y + h - pad - title)   # room for the camera
+    now, alt = view.side()
+    model = view.now.model
+    points = [now] + ([alt[view.moved]] if view.moved.any() else [])
+    import numpy as np
+
+    stacked = np.concatenate(points)
+    low, high = stacked.min(axis=0), stacked.max(axis=0)
+    span = np.maximum(high - low, 0.2 * model.figure_height)
+    unit = min((box[2] - box[0]) / span[0], (box[3] - box[1]) / span[1])
+    centre = (low + high) / 2
+    middle = ((box[0] + box[2]) / 2, (box[1] + box[3]) / 2)
+
+    def at(p):
+        return (middle[0] + (p[0] - centre[0]) * unit, middle[1] + (p[1] - centre[1]) * unit)
+
+    hidden = view.now.inferred[0]
+    chosen = model.tree[view.segment]
+    pose, faint, ghost, selected = [], [], [], []
+    for seg in model.segments:
+        a, b = model.joint_index(seg.a), model.joint_index(seg.b)
+        line = (at(now[a]), at(now[b]))
+        if {seg.a, seg.b} == {chosen.a, chosen.b}:
+            selected.append(line)
+        else:
+            (faint if hidden[a] or hidden[b] else pose).append(line)
+        if view.moved[a] or view.moved[b]:
+            ghost.append((at(alt[a]), at(alt[b])))
+    change = view.depth_change()
+    name = chosen.name.replace("_", " ")
+    hint = f"F flips {name}" if change >= 0.04 else f"{name}: in the photo plane"
+    cam_x, cam_y = x + pad, middle[1]
+    return {"lines": [(faint_c, 2.0 * scale, lines) for faint_c, lines in
+                      ((HIDDEN_COLOR, faint), (POSE_COLOR, pose), (GHOST_COLOR, ghost), (SELECTED_COLOR, selected))
+                      if lines],
+            "texts": [(x + pad, y + h - pad - 11 * scale, "Side view  (camera left)"),
+                      (x + pad, y + pad, hint)],
+            "camera": [(cam_x, cam_y - 6 * scale), (cam_x, cam_y + 6 * scale), (cam_x + 10 * scale, cam_y)]}
+
+
+def _shader(name: str):
+    import gpu
+
+    return gpu.shader.from_builtin(name)
+
+
+def _draw_lines(colour, lines, width: float, viewport: tuple[float, float]) -> None:
+    """Lines ``width`` pixels wide (the polyline shader: wide lines on every GPU backend)."""
     import gpu
     from gpu_extras.batch import batch_for_shader
 
-    shader = gpu.shader.from_builtin("UNIFORM_COLOR")
+    shader = _shader("POLYLINE_UNIFORM_COLOR")
     batch = batch_for_shader(shader, "LINES", {"pos": [tuple(p) for line in lines for p in line]})
     gpu.state.blend_set("ALPHA")
-    gpu.state.line_width_set(width)
     shader.bind()
+    shader.uniform_float("viewportSize", viewport)
+    shader.uniform_float("lineWidth", width)
     shader.uniform_float("color", colour)
     batch.draw(shader)
-    gpu.state.line_width_set(1.0)
     gpu.state.blend_set("NONE")
 
 
-def _draw() -> None:
+def _draw_tris(colour, tris) -> None:
+    import gpu
+    from gpu_extras.batch import batch_for_shader
+
+    shader = _shader("UNIFORM_COLOR")
+    batch = batch_for_shader(shader, "TRIS", {"pos": [p for tri in tris for p in tri]})
+    gpu.state.blend_set("ALPHA")
+    shader.bind()
+    shader.uniform_float("color", colour)
+    batch.draw(shader)
+    gpu.state.blend_set("NONE")
+
+
+def _flip(scene) -> single.FlipView | None:
+    """The active figure's :class:`single.FlipView` and ghost lines, cached by ``single.ghost_key``
+    (None when there is nothing to draw or it cannot be solved: the panel says why)."""
+    fig = figure.active_or_none(scene)
+    if fig is None:
+        return None
+    try:
+        key = single.ghost_key(fig)
+        if key != _last[0]:
+            _last[:] = [None, None, []]
+            view = single.flip_view(fig)
+            _last[:] = [key, view, single.ghost_lines(fig, view) if view is not None else []]
+    except PhotoPoseError:
+        return None
+    return _last[1]
+
+
+def _draw_view() -> None:
     scene = bpy.context.scene
     settings = getattr(scene, "photo_pose", None)
     if settings is None:
         return
+    region = bpy.context.region
+    viewport = (region.width, region.height)
     fig = figure.active_or_none(scene)
     if fig is not None:
         for colour, lines in box_lines(fig):
-            _draw_lines(colour, lines, 2.0)
-    if not settings.show_ghost:
+            _draw_lines(colour, lines, 2.0, viewport)
+    if settings.show_ghost and _flip(scene) is not None and _last[2]:
+        _draw_lines(GHOST_COLOR, _last[2], 3.0, viewport)
+
+
+def _draw_inset() -> None:
+    scene = bpy.context.scene
+    settings = getattr(scene, "photo_pose", None)
+    if settings is None or not settings.show_inset:
         return
-    try:
-        fig = figure.active(scene)
-        key = single.ghost_key(fig)
-        if key != _last[0]:
-            _last[:] = [None, []]
-            _last[:] = [key, single.ghost_lines(fig)]
-        lines = _last[1]
-    except PhotoPoseError:
+    view = _flip(scene)
+    if view is None:
         return
-    if not lines:
-        return
-    _draw_lines(GHOST_COLOR, lines, 3.0)
+    import blf
+
+    area, region = bpy.context.area, bpy.context.region
+    x, y, w, h = rect = inset_rect(area, region)
+    drawing = inset_drawing(view, rect)
+    _draw_tris(INSET_BACK, [((x, y), (x + w, y), (x + w, y + h)), ((x, y), (x + w, y + h), (x, y + h))])
+    _draw_tris(INSET_TEXT, [drawing["camera"]])
+    for colour, width, lines in drawing["lines"]:
+        _draw_lines(colour, lines, width, (region.width, region.height))
+    blf.size(0, 11 * _ui_scale())
+    blf.color(0, *INSET_TEXT)
+    for tx, ty, text in drawing["texts"]:
+        blf.position(0, tx, ty, 0)
+        blf.draw(0, text)
 
 
 def register_overlay() -> None:
-    global _handle
-    _handle = bpy.types.SpaceView3D.draw_handler_add(_draw, (), "WINDOW", "POST_VIEW")
+    _handles.append(bpy.types.SpaceView3D.draw_handler_add(_draw_view, (), "WINDOW", "POST_VIEW"))
+    _handles.append(bpy.types.SpaceView3D.draw_handler_add(_draw_inset, (), "WINDOW", "POST_PIXEL"))
 
 
 def unregister_overlay() -> None:
-    global _handle
-    if _handle is not None:
-        bpy.types.SpaceView3D.draw_handler_remove(_handle, "WINDOW")
-        _handle = None
-    _last[:] = [None, []]
+    while _handles:
+        bpy.types.SpaceView3D.draw_handler_remove(_handles.pop(), "WINDOW")
+    _last[:] = [None, None, []]

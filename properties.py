@@ -326,8 +326,11 @@ class PHOTOPOSE_PG_settings(bpy.types.PropertyGroup):
 
     figures: CollectionProperty(type=PHOTOPOSE_PG_figure)
     figure_index: IntProperty(name="Figure", description="The figure the panel shows and edits")
-    show_ghost: BoolProperty(name="Show Flip Ghost", default=True,
-                             description="Draw where the selected segment's limb would go if flipped")
+    show_ghost: BoolProperty(name="Flip Ghost", default=True,
+                             description="Draw in magenta where the selected segment's limb would go if flipped")
+    show_inset: BoolProperty(name="Side View", default=True,
+                             description="A side view of the pose in the 3D view's corner, with the flip ghost: "
+                             "depth, which a flip changes, seen without leaving the camera view (F flips)")
 
 
 classes = (PHOTOPOSE_PG_segment, PHOTOPOSE_PG_bone, PHOTOPOSE_PG_constraint, PHOTOPOSE_PG_minimum, PHOTOPOSE_PG_photo,

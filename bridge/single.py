@@ -4,6 +4,7 @@ the rig's pose; ``s`` and its bounds, ranked near ends, constraints, the flip gh
 
 from __future__ import annotations
 
+from dataclasses import dataclass
 from typing import Any
 
 import bpy
@@ -285,12 +286,34 @@ def ghost_key(fig: Any) -> tuple:
             fig.rig.name if fig.rig is not None else "")
 
 
-def ghost_lines(fig: Any) -> list[tuple[Any, Any]]:
-    """World-space lines of the pose the selected segment's flip would give: only the
-    segments that would move (the flipped limb and what hangs from it)."""
-    rig = fig.rig
-    if rig is None or not 0 <= fig.segment_index < len(fig.segments):
-        return []
+@dataclass(frozen=True)
+class FlipView:
+    """The pose now and the pose the selected segment's flip would give (frame 0 of each), for
+    the viewport's ghost and its side-view inset."""
+
+    now: Reconstruction
+    alt: Reconstruction
+    segment: int                 # the selected segment, index into model.tree
+    moved: np.ndarray            # (J,) joints the flip moves (the flipped limb and what hangs from it)
+
+    def side(self) -> tuple[np.ndarray, np.ndarray]:
+        """Both poses seen from the side, ``(J, 2)`` each: ``(depth away from the camera, height)``
+        in model units (camera frame: ``-z``, ``y``; the camera looks from negative depth)."""
+        return tuple(np.stack([-r.joints[0, :, 2], r.joints[0, :, 1]], axis=-1) for r in (self.now, self.alt))
+
+    def depth_change(self) -> float:
+        """How far the flip moves the selected segment's far end in depth, over its length."""
+        model = self.now.model
+        seg = model.tree[self.segment]
+        a, b = model.joint_index(seg.a), model.joint_index(seg.b)
+        dz = [float(r.joints[0, b, 2] - r.joints[0, a, 2]) for r in (self.now, self.alt)]
+        return abs(dz[1] - dz[0]) / seg.length
+
+
+def flip_view(fig: Any) -> FlipView | None:
+    """The selected segment's flip as :class:`FlipView`; None without a rig or a selected segment."""
+    if fig.rig is None or not 0 <= fig.segment_index < len(fig.segments):
+        return None
     model, pixels, low, _ = scale_bounds(fig)
     s = max(fig.s, low)
     near = near_flags(fig, model)
@@ -301,9 +324,19 @@ def ghost_lines(fig: Any) -> list[tuple[Any, Any]]:
     alt = reconstruct(model, pixels, s=s, near=flipped, with_confidence=False, focal=focal, principal=principal,
                       clamp=True)
     moved = np.linalg.norm(alt.joints[0] - now.joints[0], axis=-1) > 1e-9 * model.figure_height
-    world = targets(photo_of(fig), model, alt)
+    return FlipView(now, alt, fig.segment_index, moved)
+
+
+def ghost_lines(fig: Any, view: FlipView | None = None) -> list[tuple[Any, Any]]:
+    """World-space lines of the pose the selected segment's flip would give: only the
+    segments that would move (the flipped limb and what hangs from it)."""
+    view = flip_view(fig) if view is None else view
+    if view is None:
+        return []
+    model = view.alt.model
+    world = targets(photo_of(fig), model, view.alt)
     return [(world[seg.a], world[seg.b]) for seg in model.segments
-            if moved[model.joint_index(seg.a)] or moved[model.joint_index(seg.b)]]
+            if view.moved[model.joint_index(seg.a)] or view.moved[model.joint_index(seg.b)]]
 
 
 def flip_effect(result: Reconstruction, k: int) -> str:
@@ -321,7 +354,7 @@ def flip_effect(result: Reconstruction, k: int) -> str:
                 "its near end matters only when it is foreshortened")
     note = f" ({', '.join(h.replace('_', ' ') for h in hidden)} hidden: inferred again)" if hidden else ""
     return (f"{nearer.replace('_', ' ')} is now the nearer end, {abs(dz) / seg.length:.0%} of the segment's "
-            f"length nearer the camera{note}; look from the side to see it")
+            f"length nearer the camera{note}; the side view in the corner shows it")
 
 
 def model_switched(fig: Any) -> str:

@@ -58,27 +58,32 @@ class PHOTOPOSE_OT_ranked_near_ends(NeedsFigure, bpy.types.Operator):
 
 
 class PHOTOPOSE_OT_flip_near_end(NeedsFigure, bpy.types.Operator):
-    """Make the other end of this segment the nearer one"""
+    """Make the other end of this segment the nearer one (F in the 3D view: the selected segment)"""
 
     bl_idname = "photo_pose.flip_near_end"
     bl_label = "Flip Near End"
     bl_options = {"REGISTER", "UNDO"}
 
-    segment: StringProperty(name="Segment")
+    segment: StringProperty(name="Segment", description="The segment to flip (empty: the one selected in the list)")
 
     @reports_errors
     def execute(self, context):
         fig = figure.active(context.scene)
         items = fig.segments
-        if self.segment not in items:
-            raise InputError(f"no segment '{self.segment}' in the near-end list")
+        name = self.segment
+        if not name:
+            if not 0 <= fig.segment_index < len(items):
+                raise InputError("no segment selected in the near-end list: select one to flip")
+            name = items[fig.segment_index].name
+        if name not in items:
+            raise InputError(f"no segment '{name}' in the near-end list")
         near = figure.near_flags(fig, figure.model_of(fig))
-        k = items.find(self.segment)
+        k = items.find(name)
         near[k] = not near[k]
         result = single.repose(fig, near=near)  # checks the photo and the rig before it writes
-        series.record_override(fig, "near", self.segment, float(near[k]), context.scene.frame_current)
+        series.record_override(fig, "near", name, float(near[k]), context.scene.frame_current)
         why = single.flip_effect(result, k)
-        self.report({"INFO"}, f"{self.segment.replace('_', ' ')}: {why}")
+        self.report({"INFO"}, f"{name.replace('_', ' ')}: {why}")
         return {"FINISHED"}
 
 

@@ -207,7 +207,9 @@ class PHOTOPOSE_PT_near_ends(_Step, bpy.types.Panel):
         row.operator("photo_pose.auto_near_ends", icon="AUTO")
         row.operator("photo_pose.ranked_near_ends", text="", icon="TRIA_LEFT").step = -1
         row.operator("photo_pose.ranked_near_ends", text="", icon="TRIA_RIGHT").step = 1
-        layout.prop(settings, "show_ghost")
+        row = layout.row(align=True)
+        row.prop(settings, "show_ghost", toggle=True, icon="GHOST_ENABLED")
+        row.prop(settings, "show_inset", toggle=True, icon="VIEW_ORTHO")
         if figure.rank(fig):
             layout.label(text=f"Ranked choice {figure.rank(fig)}")
 

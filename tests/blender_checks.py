@@ -88,6 +88,16 @@ def check_single_photo(r: dict) -> None:
     assert r["panel"]["lists"] == ["PHOTOPOSE_UL_constraints", "PHOTOPOSE_UL_segments"]
     assert r["ghost"] == {"lines": 1, "hand_moves": True, "elbow_stays": True}
     assert r["ghost_spine_lines"] >= 5          # the spine carries the shoulders, both arms
+    inset = r["inset"]                         # the side-view inset (#14)
+    assert inset["flipped"] == ["left_forearm"] and r["flip_selected"][0] == ["FINISHED"]
+    for drawn in (inset["before"], inset["after"]):
+        assert drawn["inside"] and inset["ghost_colour"] in drawn["colours"]
+        assert inset["selected_colour"] in drawn["colours"]
+        assert drawn["texts"][1] == "F flips left forearm"
+    assert inset["before"]["points"] != inset["after"]["points"]   # the flip changes the side view
+    assert r["inset_back"]                                         # flipping back restores it
+    assert r["flip_nothing_selected"][0] == ["ERROR"] and "no segment selected" in r["flip_nothing_selected"][1]
+    assert r["inset_nothing_selected"]
     assert r["hidden_elbow_solve"][0] == ["FINISHED"]
     assert r["rig_deleted"] == {"pointer_cleared": True, "solve": ["FINISHED"]}
     assert r["missing_photo"][0] == ["ERROR"] and "photo.png" in r["missing_photo"][1]

@@ -216,6 +216,35 @@ out["ghost"] = {"lines": len(ghost),
 fig.segment_index = [item.name for item in fig.segments].index("spine")
 out["ghost_spine_lines"] = len(single.ghost_lines(fig))
 
+# The side-view inset (#14): the forearm's flip drawn in it, every point inside the inset; F (the
+# operator with no segment) flips the selected segment, and the inset's drawing changes with it.
+overlay = harness.submodule("overlay")
+fig.segment_index = [item.name for item in fig.segments].index("left_forearm")
+rect = (30.0, 20.0, 190.0, 220.0)
+
+
+def inset() -> dict:
+    drawing = overlay.inset_drawing(single.flip_view(fig), rect)
+    points = [p for _, _, lines in drawing["lines"] for line in lines for p in line]
+    return {"colours": [list(c) for c, _, _ in drawing["lines"]], "texts": [t for _, _, t in drawing["texts"]],
+            "points": [[round(x, 3), round(y, 3)] for x, y in points],
+            "inside": all(rect[0] <= x <= rect[0] + rect[2] and rect[1] <= y <= rect[1] + rect[3] for x, y in points)}
+
+
+before_f = inset()
+near_before_f = {item.name: item.near_b for item in fig.segments}
+out["flip_selected"] = call(bpy.ops.photo_pose.flip_near_end)           # F: segment "" = the selected one
+after_f = inset()
+out["inset"] = {"before": before_f, "after": after_f,
+                "ghost_colour": list(overlay.GHOST_COLOR), "selected_colour": list(overlay.SELECTED_COLOR),
+                "flipped": [n for n, b in near_before_f.items() if fig.segments[n].near_b != b]}
+call(bpy.ops.photo_pose.flip_near_end)                                  # and back
+out["inset_back"] = inset()["points"] == before_f["points"]
+fig.segment_index = -1
+out["flip_nothing_selected"] = call(bpy.ops.photo_pose.flip_near_end)
+out["inset_nothing_selected"] = single.flip_view(fig) is None
+fig.segment_index = [item.name for item in fig.segments].index("left_forearm")
+
 # A second photo is a second figure; the first keeps its markers, scale and pose.
 first_pose = {n: p.copy() for n, p in rig_joints().items()}
 first_s = fig.s

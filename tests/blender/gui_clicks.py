@@ -184,7 +184,7 @@ def record(request):
     waited = arrived(request)
     yield 0.3                                   # let the viewport and the sidebar redraw
     bpy.ops.wm.redraw_timer(type="DRAW_WIN_SWAP", iterations=1)
-    now = dict(state(), waited=waited, **{k: v for k, v in request.items() if k in ("drag_px", "attempt")})
+    now = dict(state(), waited=waited, **{k: v for k, v in request.items() if k in ("drag_px", "attempt", "inset_px", "outside_px")})
     seen["pointer"] = now["operator"]["pointer"] if now["operator"] else None
     out["steps"][request["step"]] = now
     return {"step": request["step"], "waited": waited, "operator": now["operator"], "s": now["s"],
@@ -224,6 +224,11 @@ def handle(request):
                 yield 0.05
         return {"perspective": r3d.view_perspective, "location": [round(v, 6) for v in r3d.view_location],
                 "smooth_view": bpy.context.preferences.view.smooth_view}
+    if cmd == "inset":        # where the side-view inset is, window pixels (origin top left)
+        window, area, region = view3d()
+        x, y, w, h = harness.submodule("overlay").inset_rect(area, region)
+        return {"x": round(region.x + x), "y": round(window.height - (region.y + y + h)), "w": round(w),
+                "h": round(h)}
     if cmd == "only_rig_selectable":   # a click meant for the rig cannot select the photo or a marker
         rig = figure().rig
         if request.get("on", True):

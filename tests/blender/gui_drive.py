@@ -8,7 +8,9 @@ step.  ``python3 gui_drive.py WORK`` (the root's system Python; needs xdotool).
 3. click *Auto Near Ends*, then *Create Rig*;
 4. look from the side (Numpad 3), click the rig to select it, frame it (Numpad .);
 5. click a row of the segment list, then that row's flip arrow;
-6. drag the scale slider (``s / s_min``) 20 px to the right with the mouse (press, move, release).
+6. drag the scale slider (``s / s_min``) 20 px to the right with the mouse (press, move, release);
+7. back in the camera view (Numpad 0), press F over the 3D view: the selected segment flips back
+   and the side-view inset in the view's corner redraws (its pixels compared before and after).
 
 Where a button is comes from Blender (``locate``, see ``gui_locate.py``); after each step
 Blender records its own state (``record``), which the test asserts on.  Any failure exits
@@ -119,5 +121,31 @@ time.sleep(0.3)
 xdo("mouseup", "1")
 ask({"cmd": "record", "step": "drag", "differs": {"s": s_before}, "drag_px": DRAG_PX})
 screenshot("8-drag-scale.png")
+
+# 7. The camera view, where the user works (Numpad 0): a flip cannot show there but in the inset.
+#    F over the 3D view flips the selected segment; the inset's pixels change, the rest of the
+#    view's camera frame hardly (the rig's projection stays on the markers).
+xdo("mousemove", *at(first["x"], first["y"]))
+xdo("key", "KP_0")
+ask({"cmd": "view", "perspective": "CAMERA"})
+ask({"cmd": "record", "step": "camera_again"})
+screenshot("9-side-view-inset.png")
+box = ask({"cmd": "inset"})
+xdo("key", "f")
+ask({"cmd": "record", "step": "key_flip", "operator": "photo_pose.flip_near_end"})
+screenshot("10-flip-key.png")
+
+
+def changed(region: str) -> int:
+    """Pixels of ``region`` (ImageMagick geometry) that differ between the two screenshots."""
+    shots = [os.path.join(work, name) + "[%s]" % region for name in ("9-side-view-inset.png", "10-flip-key.png")]
+    out = subprocess.run(["compare", "-metric", "AE", "-fuzz", "2%"] + shots + ["null:"], capture_output=True,
+                         text=True)
+    return int(float(out.stderr.split()[0]))
+
+
+inset = "%dx%d+%d+%d" % (box["w"], box["h"], drive.left + box["x"], drive.top + box["y"])
+beside = "%dx%d+%d+%d" % (box["w"], box["h"], drive.left + box["x"] + box["w"] + 20, drive.top + box["y"])
+ask({"cmd": "record", "step": "inset", "inset_px": changed(inset), "outside_px": changed(beside)})
 ask({"cmd": "quit"})
 print("driver done", flush=True)

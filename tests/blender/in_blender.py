@@ -91,8 +91,8 @@ report["operator_options"] = {cls.bl_idname: sorted(getattr(cls, "bl_options", (
 
 # Disable, enable, disable: nothing may stay behind.
 overlay = importlib.import_module(MODULE + ".overlay")
-had_handler = overlay._handle is not None
-draw_handle = overlay._handle
+draw_handles = list(overlay._handles)
+had_handler = len(draw_handles) == 2          # the ghost (3D) and the side-view inset (pixels)
 
 
 def our_app_handlers() -> list[str]:
@@ -108,12 +108,14 @@ def our_app_handlers() -> list[str]:
 
 report["app_handlers_enabled"] = our_app_handlers()
 addon_utils.disable(MODULE, default_set=True)
-report["draw_handlers_removed"] = had_handler and overlay._handle is None
-try:   # the viewport's handler itself is gone: removing it again is refused by Blender
-    bpy.types.SpaceView3D.draw_handler_remove(draw_handle, "WINDOW")
-    report["draw_handler_left_behind"] = True
-except ValueError:
-    report["draw_handler_left_behind"] = False
+report["draw_handlers_removed"] = had_handler and not overlay._handles
+report["draw_handler_left_behind"] = False
+for handle in draw_handles:   # the viewport's handlers themselves are gone: removing one again is refused
+    try:
+        bpy.types.SpaceView3D.draw_handler_remove(handle, "WINDOW")
+        report["draw_handler_left_behind"] = True
+    except ValueError:
+        pass
 report["app_handlers_after_disable"] = our_app_handlers()
 report["after_disable"] = sorted(type_names() - before)
 report["scene_props_after_disable"] = hasattr(bpy.types.Scene, "photo_pose")

@@ -482,7 +482,8 @@ def test_real_blender_detect_joints_in_a_window(runner, built_zip):
 
 
 SHOTS = ("1-placing-joints.png", "2-joints-placed.png", "3-auto-near-ends.png", "4-create-rig.png",
-         "5-side-view.png", "6-select-segment.png", "7-flip-near-end.png", "8-drag-scale.png")
+         "5-side-view.png", "6-select-segment.png", "7-flip-near-end.png", "8-drag-scale.png",
+         "9-side-view-inset.png", "10-flip-key.png")
 
 
 def test_real_blender_drives_the_ui(runner, built_zip):
@@ -551,6 +552,14 @@ def test_real_blender_drives_the_ui(runner, built_zip):
     assert drag["pose"] != before["pose"]                         # the rig re-posed live
     assert drag["rig_reprojection_px"] < 0.5                      # and still lies on the markers
     assert drag["near"] == before["near"] and drag["markers"] == before["markers"]
+
+    # F in the camera view (#14): the selected segment flips back, and the side-view inset shows it
+    again, key = steps["camera_again"], steps["key_flip"]
+    assert again["view"] == "CAMERA" and key["waited"] and key["operator"]["idname"] == "photo_pose.flip_near_end"
+    assert key["near"][segment] == select["near"][segment] and key["near"] != again["near"]
+    assert key["rig_reprojection_px"] < 0.5
+    assert steps["inset"]["inset_px"] > 100, steps["inset"]           # the inset redrew the flip
+    assert steps["inset"]["outside_px"] < steps["inset"]["inset_px"] / 4, steps["inset"]
 
     for name in SHOTS:
         assert (shots / name).read_bytes()[:8] == b"\x89PNG\r\n\x1a\n", name
