@@ -106,7 +106,15 @@ def our_app_handlers() -> list[str]:
     return found
 
 
+def our_keys() -> list[str]:
+    """The extension's keys in the add-on key configuration ("keymap: operator key")."""
+    keyconfig = bpy.context.window_manager.keyconfigs.addon
+    return sorted(f"{km.name}: {kmi.idname} {kmi.type}" for km in (keyconfig.keymaps if keyconfig else ())
+                  for kmi in km.keymap_items if kmi.idname.startswith("photo_pose."))
+
+
 report["app_handlers_enabled"] = our_app_handlers()
+report["keys_enabled"] = our_keys()
 addon_utils.disable(MODULE, default_set=True)
 report["draw_handlers_removed"] = had_handler and not overlay._handles
 report["draw_handler_left_behind"] = False
@@ -117,6 +125,7 @@ for handle in draw_handles:   # the viewport's handlers themselves are gone: rem
     except ValueError:
         pass
 report["app_handlers_after_disable"] = our_app_handlers()
+report["keys_after_disable"] = our_keys()
 report["after_disable"] = sorted(type_names() - before)
 report["scene_props_after_disable"] = hasattr(bpy.types.Scene, "photo_pose")
 addon_utils.enable(MODULE, default_set=True)

@@ -52,6 +52,9 @@ def test_installed_extension_runs_its_core_and_unregisters_cleanly(python, exten
     assert report["enabled"] == [True, True] and report["reenabled"] == [True, True]
     assert report["after_disable"] == [] and report["after_second_disable"] == []
     assert report["draw_handlers_removed"] and report["draw_handler_left_behind"] is False
+    assert report["keys_enabled"] == ["Object Mode: photo_pose.flip_near_end F",
+                                      "Pose: photo_pose.flip_near_end F"]   # F flips the selected segment
+    assert report["keys_after_disable"] == []
     assert report["app_handlers_enabled"] and report["app_handlers_after_disable"] == [], report
     assert (report["scene_props_before"], report["scene_props"], report["scene_props_after_disable"]) == \
         (False, True, False)
