@@ -107,26 +107,39 @@ def write(obj: bpy.types.Object, curves: Sequence[Curve], frames: np.ndarray, va
     return written
 
 
-def keys(obj: bpy.types.Object) -> dict[tuple[str, int], np.ndarray]:
-    """Every F-Curve of ``obj``'s action and slot: ``(data_path, index) -> (K, 2)`` frame, value."""
+def curves(obj: bpy.types.Object) -> Any:
+    """The F-Curves animating ``obj`` (its action's, in its slot), or ``()``."""
     anim = obj.animation_data
     if anim is None or anim.action is None:
-        return {}
+        return ()
     if not SLOTTED:
-        curves = anim.action.fcurves
-    else:
-        if anim.action_slot is None or not len(anim.action.layers) or not len(anim.action.layers[0].strips):
-            return {}
-        bag = anim.action.layers[0].strips[0].channelbag(anim.action_slot)
-        if bag is None:
-            return {}
-        curves = bag.fcurves
+        return anim.action.fcurves
+    if anim.action_slot is None or not len(anim.action.layers) or not len(anim.action.layers[0].strips):
+        return ()
+    bag = anim.action.layers[0].strips[0].channelbag(anim.action_slot)
+    return () if bag is None else bag.fcurves
+
+
+def keys(obj: bpy.types.Object) -> dict[tuple[str, int], np.ndarray]:
+    """Every F-Curve of ``obj``'s action and slot: ``(data_path, index) -> (K, 2)`` frame, value."""
     out = {}
-    for fc in curves:
+    for fc in curves(obj):
         co = np.empty(2 * len(fc.keyframe_points), dtype=np.float32)
         fc.keyframe_points.foreach_get("co", co)
         out[(fc.data_path, fc.array_index)] = co.reshape(-1, 2)
     return out
+
+
+def show(obj: bpy.types.Object, frame: float) -> None:
+    """Set ``obj``'s animated properties to their keys' values at ``frame`` (what the animation
+    system shows there), without changing the scene's frame."""
+    for fc in curves(obj):
+        try:
+            target = obj.path_resolve(fc.data_path, False)     # the property itself, not a copy
+        except ValueError:           # a curve for a bone that is gone
+            continue
+        target[fc.array_index] = fc.evaluate(frame)
+    obj.update_tag()
 
 
 def keyed_frames(obj: bpy.types.Object) -> dict[tuple[str, int], np.ndarray]:

@@ -19,18 +19,16 @@ import numpy as np
 from ..core.errors import InputError
 from ..core.model import Model
 from ..core.rigging import proportions
-from ..core.rigging import posing
 from ..core.series import sequence as core_series
-from ..core.series import smoothing
 from ..core.series.progress import run
 from ..core.series.sequence import Series
-from . import anim
 from . import bonemap as bonemap_io
 from . import figure
-from . import photo as photo_io
 from . import rig as rig_io
 from . import series
 from . import single
+from . import keys
+from .keys import Stage, bake, bake_steps, chain_of, targets  # noqa: F401  (the pipeline's keying steps)
 
 
 # ------------------------------------------------------------------ checks
@@ -76,146 +74,6 @@ def check_options(labels: Mapping[str, str] = LABELS, **options: Any) -> None:
 
 
 # ------------------------------------------------------------------ world targets
-@dataclass(frozen=True)
-class Stage:
-    """Where reconstructed joints go in the world.
-
-    With a ``photo`` they sit in front of it as for a single photo (each joint on
-    the ray through its pixel, sized for the photo's current scale; through a
-    perspective photo's camera when the series has a focal length,
-    :func:`bridge.photo.perspective_local`).  Without one (the batch command), the
-    camera looks along +Y: camera x -> world X, camera y -> world Z, toward the
-    camera -> -Y, in metres for ``height_m``.
-    """
-
-    height_m: float
-    photo: Any = None
-    depth: float = 0.0
-    root_motion: bool = True
-    ground: float | None = None
-    #: a perspective photo's distance from its camera, model units (:func:`bridge.single.photo_distance`)
-    photo_distance: float = 0.0
-
-
-def targets(model: Model, result: Series, stage: Stage) -> np.ndarray:
-    """World positions ``(F, J, 3)`` of the series' joints on ``stage``."""
-    joints = result.joints
-    s = result.s[:, None]
-    root = model.joint_index(model.root)
-    if result.depth is not None:            # perspective: the pinhole camera's frame
-        joints = joints.copy()
-        joints[..., 2] -= result.depth[:, None]
-    if stage.photo is not None and result.focal is not None:
-        local = photo_io.perspective_local(stage.photo, joints, result.focal, stage.photo_distance)
-        matrix = np.array(stage.photo.matrix_world)
-        world = local @ matrix[:3, :3].T + matrix[:3, 3]
-    elif stage.photo is not None:
-        width, height = photo_io.image_size(stage.photo)
-        longer = float(max(width, height))
-        local = np.stack([(s * joints[..., 0] - width / 2) / longer,
-                          (s * joints[..., 1] + height / 2) / longer,
-                          s * joints[..., 2] / longer + stage.depth], -1)
-        matrix = np.array(stage.photo.matrix_world)
-        world = local @ matrix[:3, :3].T + matrix[:3, 3]
-    else:
-        k = stage.height_m / model.figure_height
-        world = k * np.stack([joints[..., 0], -joints[..., 2], joints[..., 1]], -1)
-        world -= world[:1, root] * np.array([1.0, 1.0, 0.0])       # first frame's root over the origin
-        world[..., 2] -= world[0, :, 2].min()                         # first frame's lowest joint on z = 0
-    if not stage.root_motion:
-        world -= (world[:, root:root + 1] - world[:1, root:root + 1])
-    if stage.ground is not None:
-        world[..., 2] += stage.ground - world[..., 2].min(axis=1, keepdims=True)
-    return world
-
-
-def chain_of(rig: bpy.types.Object, model: Model, bone_map: Any = None) -> posing.Chain:
-    """The :class:`core.posing.Chain` of a generated rig of ``model``, or of any armature
-    driven through ``bone_map`` (a :class:`core.bonemap.BoneMap`)."""
-    bone_map = bone_map if bone_map is not None else rig_io.own_map(rig, model)
-    if bone_map is not None:
-        return bonemap_io.chain(rig, model, bone_map)
-    rig_io.check_rig(rig, model)
-    bones = rig.data.bones
-    rest = np.array([np.array(bones[seg.name].matrix_local) for seg in model.tree])
-    connected = np.array([bones[seg.name].use_connect for seg in model.tree])
-    rest_joints = np.zeros((len(model.joints), 3))
-    for k, seg in enumerate(model.tree):
-        rest_joints[model.seg_a[k]] = np.array(bones[seg.name].head_local)
-        rest_joints[model.seg_b[k]] = np.array(bones[seg.name].tail_local)
-    return posing.model_chain(model, rest, rest_joints, connected)
-
-
-def _lowest(rig: bpy.types.Object, chain: posing.Chain, quats: np.ndarray, locs: np.ndarray) -> np.ndarray:
-    """The world height ``(F,)`` of the lowest bone head or tail of the posed chain."""
-    mats = posing.pose_matrices(chain, quats, locs)
-    lengths = np.array([rig.data.bones[name].length for name in chain.names])
-    points = np.concatenate([mats[..., :3, 3], mats[..., :3, 3] + mats[..., :3, 1] * lengths[None, :, None]], 1)
-    to_world = np.array(rig.matrix_world)
-    return (points @ to_world[:3, :3].T + to_world[:3, 3])[..., 2].min(axis=1)
-
-
-def bake_steps(rig: bpy.types.Object, model: Model, frames: np.ndarray, world: np.ndarray,
-               smooth: float = 0.0, bone_map: Any = None, ground: float | None = None
-               ) -> Iterator[tuple[str, int, int]]:
-    """Generator: pose ``rig`` at scene ``frames`` from world targets ``(F, J, 3)`` and key it.
-
-    With a ``bone_map`` any armature is driven: its mapped and root bones are keyed,
-    the bones between them are set to their rest pose relative to their parents.
-    With ``ground`` the whole pose moves up or down, frame by frame, so that the rig's lowest
-    bone (a foot or toe at rest, the character's own lengths) touches that height.
-    Yields ``(stage, done, total)``; the scene changes only in the last step.
-    Returns the number of keys written.
-    """
-    if smooth:
-        world = smoothing.gaussian(world, frames, smooth)
-    bone_map = bone_map if bone_map is not None else rig_io.own_map(rig, model)
-    chain = chain_of(rig, model, bone_map)
-    if bone_map is not None:
-        bonemap_io.use_fk(rig, bone_map)  # a Rigify rig's limbs follow the FK controls keyed here
-    inverse = np.array(rig.matrix_world.inverted())
-    local = world @ inverse[:3, :3].T + inverse[:3, 3]
-    yield "pose", 0, len(frames)
-    quats, locs = posing.solve(chain, local)
-    if ground is not None:      # translating every target translates the pose: solve once more
-        lift = ground - _lowest(rig, chain, quats, locs)
-        local = local + (lift[:, None, None] * inverse[:3, 2][None, None, :])
-        quats, locs = posing.solve(chain, local)
-    quats = posing.continuous(quats)
-    yield "pose", len(frames), len(frames)
-    curves, columns = [], []
-    for b, name in enumerate(chain.names):
-        if chain.mode[b] == posing.PASSIVE:
-            continue
-        path = f'pose.bones["{bpy.utils.escape_identifier(name)}"]'
-        for i in range(4):
-            curves.append(anim.Curve(path + ".rotation_quaternion", i, name))
-            columns.append(quats[:, b, i])
-        if not chain.connected[b]:
-            for i in range(3):
-                curves.append(anim.Curve(path + ".location", i, name))
-                columns.append(locs[:, b, i])
-    pose_bones = rig.pose.bones
-    for b, name in enumerate(chain.names):
-        pose_bones[name].rotation_mode = "QUATERNION"
-        if chain.mode[b] == posing.PASSIVE:
-            pose_bones[name].rotation_quaternion = (1.0, 0.0, 0.0, 0.0)
-            pose_bones[name].location = (0.0, 0.0, 0.0)
-            pose_bones[name].scale = (1.0, 1.0, 1.0)
-    if bone_map is None:
-        for pose_bone in pose_bones:
-            pose_bone.rotation_mode = "QUATERNION"
-    keys = anim.write(rig, curves, frames, np.stack(columns, -1), f"{rig.name}Action")
-    yield "keys", len(frames), len(frames)
-    return keys
-
-
-def bake(rig: bpy.types.Object, model: Model, frames: np.ndarray, world: np.ndarray,
-         smooth: float = 0.0, bone_map: Any = None, ground: float | None = None) -> int:
-    """:func:`bake_steps` run to the end."""
-    return run(bake_steps(rig, model, frames, world, smooth, bone_map, ground))
-
-
 # ------------------------------------------------------------------ the series pipeline
 @dataclass(frozen=True)
 class SeriesSettings:
@@ -277,11 +135,11 @@ class SeriesSettings:
                                  f"{last}, beyond Blender's last frame {MAX_FRAME}")
 
     def scene_frames(self, numbers: np.ndarray) -> np.ndarray:
-        """Scene frames of solved keypoint frame ``numbers``: the first of them at ``frame_start``.
-        (As before this layout change: when the series' first frame is skipped, its keys start at
-        ``frame_start`` one frame early against the scrubbed markers, which count from the first
-        stored frame.)"""
-        return self.frame_start + (numbers - numbers[0]) * self.frame_step if len(numbers) else numbers
+        """Scene frames of solved keypoint frame ``numbers``: the series' first keypoint frame at
+        ``frame_start`` (solved or not: the keys meet the markers, which count from it, and the
+        flags, even when the first frame is skipped)."""
+        first = self.numbers[0] if len(self.numbers) else 0
+        return self.frame_start + (numbers - first) * self.frame_step if len(numbers) else numbers
 
 
 def solve_steps(settings: SeriesSettings) -> Iterator[tuple[str, int, int]]:
@@ -355,12 +213,13 @@ def bake_solved(context: bpy.types.Context, settings: SeriesSettings, result: Se
                                         if result.focal is not None else 0.0))
     world = targets(model, result, stage)
     frames = settings.scene_frames(result.frames)
-    keys = bake(rig, model, frames, world, settings.smooth, settings.bone_map, stage.ground)
+    written = bake(rig, model, frames, world, settings.smooth, settings.bone_map, stage.ground)
     warnings = tuple(bonemap_io.warnings(rig, settings.bone_map)) if settings.bone_map is not None else ()
     if fig is not None:
         series.write_series(fig, result)
+        keys.store_bake(fig, world, result, stage, settings.smooth, settings.frame_start, settings.frame_step)
         figure.set_rig_warnings(fig, list(warnings))
-    return Baked(rig, keys, frames, warnings)
+    return Baked(rig, written, frames, warnings)
 
 
 def _check_finite(result: Series) -> None:

@@ -72,8 +72,14 @@ SOLVED_S = "series_s"
 SOLVED_S_MIN = "series_s_min"
 SOLVED_CONFIDENCE = "series_near_confidence"
 SOLVED_CHECK = "series_check_first"
+#: a baked series' world targets before smoothing (solved frames x joints x 3), and how it was
+#: baked (the photo's reference s and depth, lengths, smoothing, root motion, ground, frames):
+#: what a hand edit needs to key its frame again (bridge/keys.py)
+SOLVED_WORLD = "series_world"
+SOLVED_STAGE = "series_stage"
 #: The keys of a solved series (forgotten together when the keypoints change).
-SOLVED = (SOLVED_FRAMES, SOLVED_NEAR, SOLVED_S, SOLVED_S_MIN, SOLVED_CONFIDENCE, SOLVED_CHECK)
+SOLVED = (SOLVED_FRAMES, SOLVED_NEAR, SOLVED_S, SOLVED_S_MIN, SOLVED_CONFIDENCE, SOLVED_CHECK, SOLVED_WORLD,
+          SOLVED_STAGE)
 
 
 # ------------------------------------------------------------------ the ID-property accessors
@@ -195,6 +201,24 @@ def forget_solved(fig: Any) -> None:
             del fig[key]
 
 
+def set_override(fig: Any, number: int, kind: str, segment: str, value: float) -> None:
+    """Keep a near end (``kind`` "near", value 1: the b end) or an ``s`` ("s", segment "") set by
+    hand on keypoint frame ``number`` of the figure's series."""
+    item = next((o for o in fig.overrides if o.number == number and o.kind == kind and o.segment == segment), None)
+    if item is None:
+        item = fig.overrides.add()
+        item.number, item.kind, item.segment = number, kind, segment
+    item.value = value
+
+
+def clear_override(fig: Any, number: int, kind: str, segment: str) -> None:
+    """Forget a hand-set value of keypoint frame ``number`` (the series' own choice again)."""
+    for k in reversed(range(len(fig.overrides))):
+        item = fig.overrides[k]
+        if item.number == number and item.kind == kind and item.segment == segment:
+            fig.overrides.remove(k)
+
+
 # ------------------------------------------------------------------ the figure
 def rig_name(fig: Any) -> str:
     """The name of the rig the panel generates for ``fig``: its photo's name without the file
@@ -245,11 +269,11 @@ def model_of(fig: Any) -> Model:
     edited = tuple((item.name, round(float(item.length), 9)) for item in items
                    if item.name in {s.name for s in preset.tree} and item.length > 0
                    and abs(item.length - preset.segment(item.name).length) > 1e-6 * preset.segment(item.name).length)
-    return _with_lengths(preset, edited) if edited else preset
+    return with_lengths(preset, edited) if edited else preset
 
 
 @lru_cache(maxsize=16)
-def _with_lengths(model: Model, lengths: tuple[tuple[str, float], ...]) -> Model:
+def with_lengths(model: Model, lengths: tuple[tuple[str, float], ...]) -> Model:
     return model.with_lengths(dict(lengths))
 
 

@@ -19,7 +19,7 @@ import numpy as np
 from ..core.errors import InputError, PhotoPoseError
 from ..core.keypoints import KeypointSeries
 from ..core.model import Model
-from . import figure, single
+from . import figure, keys, single
 from . import photo as photo_io
 from .figure import SERIES_CONFIDENCE as CONFIDENCE
 from .figure import SERIES_FRAMES as FRAMES
@@ -174,23 +174,14 @@ def place_markers(context: bpy.types.Context, fig: Any, model: Model) -> None:
 
 # ------------------------------------------------------------------ overrides and solved frames
 def record_override(fig: Any, kind: str, segment: str, value: float, frame: int) -> None:
-    """In a photo series, remember a near end or ``s`` the user set on the frame shown."""
-    if not has_series(fig):
+    """In a photo series, remember a near end or ``s`` the user set on the frame shown (a baked
+    series keys it at once: :func:`bridge.keys.edit_frame`)."""
+    if not has_series(fig) or keys.baked_number(fig, frame) is not None:   # keyed at once: repose
         return
     numbers = np.array(fig[FRAMES], dtype=np.int64)
     i = index_at(fig, numbers, frame)
-    if i < 0:
-        return
-    number = int(numbers[i])
-    item = next((o for o in fig.overrides if o.number == number and o.kind == kind and o.segment == segment),
-                None)
-    if item is None:
-        item = fig.overrides.add()
-        item.number, item.kind, item.segment = number, kind, segment
-    item.value = value
-    if figure.SOLVED_FRAMES in fig.keys():    # a baked series: its keys follow at the next bake
-        fig.status = (f"set by hand on keypoint frame {number} ({len(fig.overrides)} in all): "
-                      "Solve & Bake again to key it")
+    if i >= 0:
+        figure.set_override(fig, int(numbers[i]), kind, segment, value)
 
 
 def overrides(fig: Any, model: Model) -> dict[str, Any]:

@@ -21,6 +21,7 @@ from ..core.solve.reconstruct import scale_from_height as from_height
 from . import bonemap as bonemap_io
 from . import camera as camera_io
 from . import figure
+from . import keys
 from . import photo as photo_io
 from . import rig as rig_io
 from .figure import base_model, model_of, near_flags, photo_of, sync_segments
@@ -57,26 +58,29 @@ def lens(fig: Any) -> tuple[float | None, tuple[float, float] | None]:
     return focal, (width / 2.0, height / 2.0)
 
 
-def scale_bounds(fig: Any) -> tuple[Model, np.ndarray, float, str]:
-    """Model, marker pixels, ``s_min`` and the segment setting it.  With a lens, ``s_min`` is the
-    perspective one for the figure's near ends (the anchor joint's farthest feasible depth).
-    (:func:`_solve` passes it on, so the pinhole's scan for it runs once per update.)"""
-    model = model_of(fig)
+def scale_bounds(fig: Any, model: Model | None = None, near: np.ndarray | None = None
+                 ) -> tuple[Model, np.ndarray, float, str]:
+    """Model (default: the figure's), marker pixels, ``s_min`` and the segment setting it.  With a
+    lens, ``s_min`` is the perspective one for ``near`` (default: the figure's near ends; the anchor
+    joint's farthest feasible depth).  (:func:`_solve` passes it on, so the pinhole's scan for it
+    runs once per update.)"""
+    model = model_of(fig) if model is None else model
     pixels = read_pixels(photo_of(fig), model)
     plane = solver.image_plane(model, solver.as_points(model, pixels)[:1])
     low, limiting = solver.s_min(model, plane)
     low = max(float(low[0]), float(occlusion.reach_s_min(model, plane)[0]))
     focal, principal = lens(fig)
     if focal is not None:
-        found = reconstruct(model, pixels, s="min", near=near_flags(fig, model), focal=focal,
-                            principal=principal, with_confidence=False)
+        near = near_flags(fig, model) if near is None else near
+        found = reconstruct(model, pixels, s="min", near=near, focal=focal, principal=principal,
+                            with_confidence=False)
         low = float(found.s_min[0])
     return model, pixels, low, model.tree[int(limiting[0])].name
 
 
-def _solve(fig: Any, with_confidence: bool = False, near: np.ndarray | None = None
-           ) -> tuple[Reconstruction, float, str]:
-    model, pixels, low, limiting = scale_bounds(fig)
+def _solve(fig: Any, with_confidence: bool = False, near: np.ndarray | None = None,
+           model: Model | None = None) -> tuple[Reconstruction, float, str]:
+    model, pixels, low, limiting = scale_bounds(fig, model, near)     # a flip may need a larger s
     s = max(fig.s, low)
     focal, principal = lens(fig)
     near = near_flags(fig, model) if near is None else near
@@ -211,8 +215,14 @@ def apply_scale(fig: Any, model: Model, s: float) -> None:
 def repose(fig: Any, near: np.ndarray | None = None) -> Reconstruction:
     """Solve and write everything that follows from it: photo size, camera, rig pose; with
     ``near``, at those near ends, which become the figure's.  Everything that can fail (the
-    photo, the markers, the solve, the rig) is checked before anything is written."""
-    result, low, limiting = _solve(fig, with_confidence=True, near=near)   # the near-end list shows it
+    photo, the markers, the solve, the rig) is checked before anything is written.
+
+    On a frame of a baked series the edit is keyed at once instead (:func:`bridge.keys.edit_frame`:
+    solved with the series' lengths, the photo and camera left as the bake placed them, so photo,
+    camera and rig stay in register on every frame)."""
+    number = keys.baked_number(fig, fig.id_data.frame_current)
+    solve_with = keys.solved_model(fig, model_of(fig)) if number is not None else None
+    result, low, limiting = _solve(fig, with_confidence=True, near=near, model=solve_with)  # the list shows it
     model = result.model
     s = float(result.s[0])
     rig = fig.rig
@@ -230,7 +240,11 @@ def repose(fig: Any, near: np.ndarray | None = None) -> Reconstruction:
     figure.set_bounds(fig, low, limiting)
     figure.set_near_confidence(fig, {seg.name: float(c) for seg, c in zip(model.tree, result.confidence[0])},
                                result.uncertain(0))
-    apply_scale(fig, model, s)
+    if number is not None and posed:
+        fig.status = keys.edit_frame(fig, number, result)
+        return result
+    if not keys.has_bake(fig):          # a baked series' photo keeps the size its keys were placed for
+        apply_scale(fig, model, s)
     if posed:
         world = targets(photo_of(fig), model, result)
         if bone_map is None:

@@ -190,16 +190,32 @@ def check_series(r: dict) -> None:
     for key in ("add_photo", "import", "bake", "flip", "rebake", "export_bvh", "export_fbx", "jump"):
         assert ui[key][0] == ["FINISHED"], (key, ui[key])
     assert ui["frame_range"] == [1, 48] and ui["photos"] == 48 and ui["photo_at_11"] == "walk_000000000010.png"
-    # a flip on a baked frame: the status says how it reaches the keys, and scrubbing keeps it there
-    assert ui["flip_hint"].startswith("set by hand on keypoint frame 10") and "Solve & Bake again" in ui["flip_hint"]
-    assert ui["flip_kept_on_scrub"]
+    # a flip on a baked frame (#14): keyed at once on that frame only (no smoothing), the status
+    # says so, scrubbing keeps it there and plays those keys; flipping back restores the old keys
+    assert ui["flip_hint"] == "keyed again at once: scene frame 11 (1 set by hand on keypoint frame 10)"
+    assert ui["flip_keyed_frames"] == [11]
+    assert ui["flip_kept_on_scrub"] and ui["flip_pose_is_the_keys"] < 1e-4
+    assert ui["flip_back_overrides"] == 0 and ui["flip_back_keys"] == []
+    assert ui["flip_back_hint"] == "keyed again at once: scene frame 11 (the series' own choice)"
+    # a scale change on a baked frame: keyed at once, the photo unchanged, every frame in register
+    edit = ui["s_edit"]
+    assert edit["photo_kept"] and edit["photo_kept_after_scrub"], edit
+    assert edit["overrides"] == [[10, "near"], [10, "s"]] and edit["hint"].startswith("keyed again at once")
+    assert edit["frame_31_px"] < 0.5, edit                # another frame: still on its markers
+    assert ui["s_back_overrides"] == [[10, "near"]]
+    assert ui["sign_jumps_after_edits"] == 0
+    assert ui["override_flag_frames"] == [11]            # the flag stays on the frame flipped
+    smooth = ui["smooth_edit"]                           # smoothing 2 frames: 3 sigma either side
+    assert smooth["frames"] == list(range(15, 28)), smooth
+    assert smooth["hint"] == "keyed again at once: scene frames 15-27 (1 set by hand on keypoint frame 20)", smooth
+    assert smooth["sign_jumps"] == 0 and ui["rebake_after_smooth"][0] == ["FINISHED"]
     assert ui["scrub_marker_error_px"] < 1e-3
     # the photos' EXIF lens: a perspective camera, and the baked rig on the keypoints through it
     assert ui["lens"].startswith("26 mm (35 mm equiv.), from the photo's EXIF") and ui["camera_type"] == "PERSP"
     assert ui["baked_through_lens_px"] < 0.5, ui["baked_through_lens_px"]
     assert ui["hidden_marker_hidden"] and ui["shown_again"]
     assert ui["rig_keys"] == [48] and ui["rebake_keys"] == [48] and ui["flags"] >= 1
-    assert ui["overrides"] == [[10, "near", "left_forearm", ui["overrides"][0][3]]]
+    assert ui["overrides"] == [[10, "near", ui["flipped_segment"], ui["overrides"][0][3]]]
     assert ui["override_kept"]
     assert ui["exported"] == [True, True]
     assert ui["bad_import"][0] == ["ERROR"] and "line 1, column 58" in ui["bad_import"][1]
@@ -218,7 +234,7 @@ def check_series(r: dict) -> None:
     assert ui["movie_too_long"][0] == ["ERROR"] and "keypoint frame 60" in ui["movie_too_long"][1]
     assert "48 frames" in ui["movie_too_long"][1]
     assert ui["reload"]["frames"] == 48 and ui["reload"]["marker_error_px"] < 1e-3
-    assert ui["reload"]["overrides"] == 1 and ui["reload"]["keys"] == [48]
+    assert ui["reload"]["overrides"] == 2 and ui["reload"]["keys"] == [48]   # frames 10 and 20
 
 
 # ------------------------------------------------------------------ tests/blender/e2e_bonemap.py

@@ -177,6 +177,28 @@ def continuous(q: np.ndarray, axis: int = 0) -> np.ndarray:
     return np.moveaxis(q * signs[..., None], 0, axis)
 
 
+#: Below this |dot| a reference key and a new one are not taken for the same rotation.
+SAME_ROTATION = 0.3
+
+
+def align_signs(q: np.ndarray, reference: np.ndarray) -> np.ndarray:
+    """Quaternions ``q`` ``(F, B, 4)`` with signs that fit among existing keys ``reference``
+    ``(F, B, 4)`` at the same frames (NaN where none): where a key exists and is clearly the same
+    rotation (``|dot| >= SAME_ROTATION``) the sign agrees with it, elsewhere it continues from the
+    frame before (the first frame's as given).  Every rotation is unchanged; keyed again inside
+    a run of keys, a window joins its neighbours without a sign jump."""
+    out = np.array(q, dtype=float, copy=True)
+    reference = np.asarray(reference, dtype=float)
+    for f in range(len(out)):
+        with np.errstate(invalid="ignore"):
+            dot_ref = (out[f] * reference[f]).sum(-1)
+        known = np.isfinite(dot_ref) & (np.abs(dot_ref) >= SAME_ROTATION)
+        follow = (out[f] * out[f - 1]).sum(-1) if f else np.ones(out.shape[1])
+        sign = np.where(known, np.sign(dot_ref), np.where(follow < 0, -1.0, 1.0))
+        out[f] *= sign[..., None]
+    return out
+
+
 def solve(chain: Chain, targets: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """Pose bases for joint ``targets`` ``(F, J, 3)`` in armature space.
 

@@ -536,19 +536,114 @@ ui["scrub_confidence"] = all(
 ui["scrub_confidence_differs"] = shown[11][0] != shown[31][0]
 # flip a near end on frame 11 by hand: an override, kept when baking again
 scene.frame_set(11)
-k = [seg.name for seg in model.tree].index("left_forearm")
+single_io = submodule("bridge.single")
+
+
+def most_foreshortened() -> str:
+    """The segment of the frame shown whose flip moves it most in depth (a flip that shows)."""
+    joints = single_io.solve(fig).joints[0]
+    return max(model.tree, key=lambda seg: abs(joints[model.joint_index(seg.b), 2]
+                                               - joints[model.joint_index(seg.a), 2]) / seg.length).name
+
+
+flipped = most_foreshortened()
+ui["flipped_segment"] = flipped
+k = [seg.name for seg in model.tree].index(flipped)
 before_flip = bool(fig.segments[k].near_b)
-ui["flip"] = run(bpy.ops.photo_pose.flip_near_end, segment="left_forearm")
+
+
+def key_values() -> dict:
+    """Every curve's key values, by curve."""
+    return {f"{path}[{i}]": co[:, 1].copy() for (path, i), co in anim.keys(rig).items()}
+
+
+def frames_changed(old: dict, new: dict) -> list[int]:
+    """The scene frames (1-based rows) where any curve's key changed."""
+    rows = set()
+    for name, values in new.items():
+        rows |= {int(f) + 1 for f in np.flatnonzero(np.abs(values - old[name]) > 1e-6)}
+    return sorted(rows)
+
+
+def sign_jumps() -> int:
+    """Consecutive rotation keys of one bone with a negative dot product (a sign jump: the
+    interpolation would turn the long way round)."""
+    keyed = anim.keys(rig)
+    jumps = 0
+    for bone in rig.pose.bones:
+        path = f'pose.bones["{bone.name}"].rotation_quaternion'
+        if (path, 0) in keyed:
+            q = np.stack([keyed[(path, i)][:, 1] for i in range(4)], -1)
+            jumps += int(((q[1:] * q[:-1]).sum(-1) < 0).sum())
+    return jumps
+
+
+photo_scale = tuple(photo.scale)
+keys_before_flip = key_values()
+ui["flip"] = run(bpy.ops.photo_pose.flip_near_end, segment=flipped)
 ui["overrides"] = [(o.number, o.kind, o.segment, o.value) for o in fig.overrides]
 ui["flip_hint"] = fig.status
+keys_after_flip = key_values()
+ui["flip_keyed_frames"] = frames_changed(keys_before_flip, keys_after_flip)   # keyed at once (#14)
+bpy.context.view_layer.update()
+shown_after_flip = submodule("bridge.bonemap").posed_joints(rig, model)
 scene.frame_set(21)                       # scrub away and back: the hand edit stays on its frame (#14)
 ui["flip_on_21"] = bool(fig.segments[k].near_b)
 scene.frame_set(11)
+bpy.context.view_layer.update()
 ui["flip_kept_on_scrub"] = bool(fig.segments[k].near_b) == (not before_flip)
+played = submodule("bridge.bonemap").posed_joints(rig, model)
+ui["flip_pose_is_the_keys"] = max(float(np.linalg.norm(np.array(played[n]) - np.array(shown_after_flip[n])))
+                                  for n in played)
+# flipping back: the series' own choice again, its override forgotten, the old keys back
+run(bpy.ops.photo_pose.flip_near_end, segment=flipped)
+ui["flip_back_overrides"] = len(fig.overrides)
+ui["flip_back_keys"] = frames_changed(keys_before_flip, key_values())
+ui["flip_back_hint"] = fig.status
+run(bpy.ops.photo_pose.flip_near_end, segment=flipped)
+# a scale change on a baked frame (Solve Scale, the slider): keyed at once, the photo keeps its size,
+# and the other frames stay in register with their markers (#14: register was lost)
+s_before = fig.s
+fig.s = 1.3 * s_before
+ui["s_edit"] = {"photo_kept": tuple(photo.scale) == photo_scale, "hint": fig.status,
+                "overrides": sorted((o.number, o.kind) for o in fig.overrides)}
+
+
+def through_camera_px(frame: int) -> float:
+    scene.frame_set(frame)
+    bpy.context.view_layer.update()
+    posed = submodule("bridge.bonemap").posed_joints(rig, model)
+    worst = 0.0
+    for j, name in enumerate(model.observed):
+        u, v = pixels[frame - 1, j]
+        if not np.isnan(u):
+            p = world_to_camera_view(scene, fig.camera, Vector(tuple(posed[name])))
+            worst = max(worst, abs(p.x * width_px - u), abs((1 - p.y) * height_px - v))
+    return float(worst)
+
+
+ui["s_edit"]["frame_31_px"] = through_camera_px(31)
+ui["s_edit"]["frame_11_px"] = through_camera_px(11)
+ui["s_edit"]["photo_kept_after_scrub"] = tuple(photo.scale) == photo_scale
+scene.frame_set(11)
+fig.s = s_before                                   # back to the series' own s: that override goes
+ui["s_back_overrides"] = sorted((o.number, o.kind) for o in fig.overrides)
+ui["sign_jumps_after_edits"] = sign_jumps()
 ui["rebake"] = run(bpy.ops.photo_pose.bake_series)
 solved = np.array(fig["series_near"]).reshape(-1, len(model.tree))
 ui["override_kept"] = bool(solved[10, k]) == (not before_flip)
+ui["override_flag_frames"] = [item.frame for item in fig.flags if item.kind == "override"]
 ui["rebake_keys"] = sorted({len(v) for v in keys_of(rig).values()})
+# smoothed: a hand edit keys its frame and the neighbours the smoothing blends it into
+fig.smooth = 2.0
+run(bpy.ops.photo_pose.bake_series)
+scene.frame_set(21)
+before_smooth_edit = key_values()
+run(bpy.ops.photo_pose.flip_near_end, segment=most_foreshortened())
+ui["smooth_edit"] = {"frames": frames_changed(before_smooth_edit, key_values()), "hint": fig.status,
+                     "sign_jumps": sign_jumps()}
+fig.smooth = 0.0
+ui["rebake_after_smooth"] = run(bpy.ops.photo_pose.bake_series)
 ui["export_bvh"] = run(bpy.ops.photo_pose.export_animation, filepath=os.path.join(out_dir, "ui.bvh"), kind="BVH")
 ui["export_fbx"] = run(bpy.ops.photo_pose.export_animation, filepath=os.path.join(out_dir, "ui.fbx"), kind="FBX")
 ui["exported"] = [os.path.isfile(os.path.join(out_dir, n)) for n in ("ui.bvh", "ui.fbx")]

@@ -96,6 +96,47 @@ def test_continuous_quaternions_never_jump_and_keep_the_rotations(seed):
     np.testing.assert_allclose(np.abs((fixed * raw).sum(-1)), 1.0, atol=1e-12)  # same rotation, +-q
 
 
+def _smooth_track(rng, frames: int, bones: int) -> np.ndarray:
+    """A slowly turning rotation per bone, unit quaternions (F, B, 4), signs continuous."""
+    steps = rng.normal(size=(frames, bones, 4)) * 0.05
+    q = np.cumsum(steps, axis=0) + np.array([1.0, 0, 0, 0])
+    return posing.continuous(q / np.linalg.norm(q, axis=-1, keepdims=True))
+
+
+@SOME
+@given(seed=st.integers(0, 2**32 - 1), lo=st.integers(0, 20), width=st.integers(1, 9))
+def test_a_window_keyed_again_joins_its_neighbours_without_a_sign_jump(seed, lo, width):
+    """A window of keys solved again (signs as the solve gives them) and aligned to the keys it
+    replaces: every rotation kept, and the whole track has no sign jump at either edge."""
+    rng = np.random.default_rng(seed)
+    track = _smooth_track(rng, 30, 3)
+    window = slice(lo, lo + width)
+    new = track[window] * rng.choice([-1.0, 1.0], size=(len(track[window]), 3, 1))   # the solve's signs
+    aligned = posing.align_signs(new, track[window])
+    np.testing.assert_allclose(np.abs((aligned * new).sum(-1)), 1.0, atol=1e-12)       # same rotations
+    joined = track.copy()
+    joined[window] = aligned
+    assert ((joined[1:] * joined[:-1]).sum(-1) >= 0).all()
+
+
+@SOME
+@given(seed=st.integers(0, 2**32 - 1))
+def test_a_changed_rotation_follows_the_frame_before_where_no_key_matches(seed):
+    """Where the edited frame's rotation is unlike the key it replaces (a flipped limb), its sign
+    continues from the frame before; unknown keys (NaN) count as no match."""
+    rng = np.random.default_rng(seed)
+    track = _smooth_track(rng, 5, 2)
+    new = track.copy()
+    turned = np.array([0.0, 1.0, 0.0, 0.0])               # 180 degrees away: |dot| with the old key < 0.3
+    new[2, 0] = -(turned + 0.05 * track[1, 0]) / np.linalg.norm(turned + 0.05 * track[1, 0])
+    reference = track.copy()
+    reference[3] = np.nan
+    aligned = posing.align_signs(new, reference)
+    assert (aligned[2, 0] * aligned[1, 0]).sum() >= 0
+    assert ((aligned[1:] * aligned[:-1]).sum(-1)[:, 1] >= 0).all()
+    np.testing.assert_allclose(np.abs((aligned * new).sum(-1)), 1.0, atol=1e-12)
+
+
 def test_degenerate_targets_are_refused_naming_the_bone():
     chain, targets = _setup(HUMAN, 3, frames=2)
     k = chain.names.index("left_forearm")
