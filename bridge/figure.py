@@ -66,6 +66,7 @@ SERIES_PIXELS = "series_pixels"
 SERIES_CONFIDENCE = "series_confidence"
 NEAR_CONFIDENCE = "near_confidence"
 CHECK_FIRST = "near_check_first"
+MARKERS_SEEN = "markers_seen"
 SOLVED_FRAMES = "series_solved"
 SOLVED_NEAR = "series_near"
 SOLVED_S = "series_s"
@@ -171,6 +172,17 @@ def set_person_box(fig: Any, box: tuple[float, ...] | None) -> None:
         fig.pop(PERSON_BOX, None)
     else:
         fig[PERSON_BOX] = [float(v) for v in box]
+
+
+def markers_seen(fig: Any) -> dict[str, list[float]]:
+    """The markers' spots when the figure was last posed or its series frame shown: a marker
+    elsewhere now was moved by the user (:func:`bridge.series.markers_moved`)."""
+    found = fig.get(MARKERS_SEEN)
+    return {k: [round(float(x), 7) for x in v] for k, v in found.items()} if found is not None else {}
+
+
+def set_markers_seen(fig: Any, spots: dict[str, list[float]]) -> None:
+    fig[MARKERS_SEEN] = spots
 
 
 def near_confidence(fig: Any) -> dict[str, float]:

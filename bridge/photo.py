@@ -162,6 +162,11 @@ def perspective_local(photo: bpy.types.Object, camera: np.ndarray, focal: float,
     return out
 
 
+def marker_spots(photo: bpy.types.Object) -> dict[str, list[float]]:
+    """Where each joint's marker is on ``photo`` (local x, y, rounded: a value to compare)."""
+    return {joint: [round(m.location.x, 7), round(m.location.y, 7)] for joint, m in markers(photo).items()}
+
+
 def markers(photo: bpy.types.Object) -> dict[str, bpy.types.Object]:
     """The joint markers on ``photo``, by joint name."""
     return {child[MARKER_KEY]: child for child in photo.children if MARKER_KEY in child}

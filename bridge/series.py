@@ -136,6 +136,7 @@ def show_frame(fig: Any, model: Model, frame: int) -> int | None:
             local = photo_io.pixel_to_local(photo, float(u), float(v))
             marker.location.x, marker.location.y = local.x, local.y
         marker.hide_viewport = bool(missing)  # not numpy.bool: Blender 5.2 refuses it
+    remember_markers(fig)                     # moved by the frame, not by the user
     return int(numbers[i])
 
 
@@ -269,14 +270,89 @@ def on_frame_change(scene: bpy.types.Scene, *_: Any) -> None:
             fig.status = str(exc)
 
 
+# ------------------------------------------------------------------ markers moved by hand
+def remember_markers(fig: Any) -> None:
+    """Take the figure's markers as they are now as not moved by hand."""
+    if fig.photo is not None:
+        figure.set_markers_seen(fig, photo_io.marker_spots(fig.photo))
+
+
+def markers_moved(fig: Any) -> str:
+    """After the user moved markers of a posed figure (G, or typed locations): a series keeps
+    the corrected points as that frame's keypoints, and the rig is posed again -- a baked series'
+    frame keyed again at once.  Returns what the status line says ("" when nothing moved)."""
+    photo = fig.photo
+    if fig.rig is None or photo is None or photo.name not in fig.id_data.objects:
+        return ""
+    spots = photo_io.marker_spots(photo)
+    before = figure.markers_seen(fig)
+    markers = photo_io.markers(photo)
+    moved = sorted(j for j, spot in spots.items() if j in before and before[j] != spot and markers[j].select_get())
+    if not moved:
+        return ""
+    figure.set_markers_seen(fig, spots)
+    model = figure.model_of(fig)
+    if has_series(fig):
+        _keep_points(fig, model, {j: photo_io.local_to_pixel(photo, markers[j].location) for j in moved})
+    names = ", ".join(j.replace("_", " ") for j in moved)
+    message = single.safe_repose(fig)
+    return message or f"{names} moved: posed again" + (f"; {fig.status}" if fig.status else "")
+
+
+def _keep_points(fig: Any, model: Model, points: dict[str, tuple[float, float]]) -> None:
+    """Write corrected marker pixels into the series' keypoints of the frame shown."""
+    numbers = np.array(fig[FRAMES], dtype=np.int64)
+    frame = fig.id_data.frame_current
+    i = index_at(fig, numbers, frame)
+    if i < 0 or frame - int(scene_frames(fig, numbers)[i]) >= fig.series_step:
+        return                               # a gap: no keypoints here to correct
+    n = len(model.observed)
+    flat = fig[PIXELS]
+    for joint, (u, v) in points.items():
+        if joint in model.observed:
+            at = (i * n + model.observed.index(joint)) * 2
+            flat[at], flat[at + 1] = float(u), float(v)
+
+
+def _marker_moved(depsgraph: Any) -> bool:
+    """Whether this update moved a joint marker (the rest of the scene's edits cost nothing here)."""
+    for update in getattr(depsgraph, "updates", ()):
+        item = update.id
+        if update.is_updated_transform and isinstance(item, bpy.types.Object) and \
+                photo_io.MARKER_KEY in item.original:
+            return True
+    return False
+
+
+@bpy.app.handlers.persistent
+def on_depsgraph_update(scene: bpy.types.Scene, depsgraph: Any = None, *_: Any) -> None:
+    """Depsgraph handler: markers the user moved re-pose their figure live.  Never raises."""
+    settings = getattr(scene, "photo_pose", None)
+    if settings is None or not _marker_moved(depsgraph):
+        return
+    for fig in settings.figures:
+        try:
+            message = markers_moved(fig)
+        except PhotoPoseError as exc:
+            message = str(exc)
+        if message and fig.status != message:
+            fig.status = message
+
+
+_HANDLERS = ((bpy.app.handlers.frame_change_post, on_frame_change),
+             (bpy.app.handlers.depsgraph_update_post, on_depsgraph_update))
+
+
 def register_handlers() -> None:
-    if on_frame_change not in bpy.app.handlers.frame_change_post:
-        bpy.app.handlers.frame_change_post.append(on_frame_change)
+    for handlers, handler in _HANDLERS:
+        if handler not in handlers:
+            handlers.append(handler)
 
 
 def unregister_handlers() -> None:
-    while on_frame_change in bpy.app.handlers.frame_change_post:
-        bpy.app.handlers.frame_change_post.remove(on_frame_change)
+    for handlers, handler in reversed(_HANDLERS):
+        while handler in handlers:
+            handlers.remove(handler)
 
 
 # ------------------------------------------------------------------ Movie Clip tracks

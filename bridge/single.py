@@ -240,6 +240,7 @@ def repose(fig: Any, near: np.ndarray | None = None) -> Reconstruction:
     figure.set_bounds(fig, low, limiting)
     figure.set_near_confidence(fig, {seg.name: float(c) for seg, c in zip(model.tree, result.confidence[0])},
                                result.uncertain(0))
+    figure.set_markers_seen(fig, photo_io.marker_spots(photo_of(fig)))   # posed from these
     if number is not None and posed:
         fig.status = keys.edit_frame(fig, number, result)
         return result

@@ -98,6 +98,11 @@ def check_single_photo(r: dict) -> None:
     assert r["inset_back"]                                         # flipping back restores it
     assert r["flip_nothing_selected"][0] == ["ERROR"] and "no segment selected" in r["flip_nothing_selected"][1]
     assert r["inset_nothing_selected"]
+    moved = r["marker_moved"]                    # a marker moved by hand re-poses live (#14)
+    assert max(abs(a - b) for a, b in zip(moved["hand_px"], moved["want"])) < 0.5, moved
+    assert moved["status"] == "left hand moved: posed again", moved
+    assert moved["unselected_ignored"] == moved["hand_px"]          # not the user's move: left alone
+    assert max(abs(a - b) for a, b in zip(moved["back_px"], moved["want"])) > 10, moved
     assert r["hidden_elbow_solve"][0] == ["FINISHED"]
     assert r["rig_deleted"] == {"pointer_cleared": True, "solve": ["FINISHED"]}
     assert r["missing_photo"][0] == ["ERROR"] and "photo.png" in r["missing_photo"][1]
@@ -209,6 +214,10 @@ def check_series(r: dict) -> None:
     assert smooth["frames"] == list(range(15, 28)), smooth
     assert smooth["hint"] == "keyed again at once: scene frames 15-27 (1 set by hand on keypoint frame 20)", smooth
     assert smooth["sign_jumps"] == 0 and ui["rebake_after_smooth"][0] == ["FINISHED"]
+    move = ui["marker_move"]                            # a marker corrected by hand on a baked frame
+    assert max(abs(a - b) for a, b in zip(move["stored_px"], move["want_px"])) < 1e-3, move
+    assert max(abs(a - b) for a, b in zip(move["kept_px"], move["want_px"])) < 1e-3, move
+    assert move["keyed"] == [31] and move["status"].startswith("left hand moved: posed again; keyed again at once")
     assert ui["scrub_marker_error_px"] < 1e-3
     # the photos' EXIF lens: a perspective camera, and the baked rig on the keypoints through it
     assert ui["lens"].startswith("26 mm (35 mm equiv.), from the photo's EXIF") and ui["camera_type"] == "PERSP"

@@ -644,6 +644,26 @@ ui["smooth_edit"] = {"frames": frames_changed(before_smooth_edit, key_values()),
                      "sign_jumps": sign_jumps()}
 fig.smooth = 0.0
 ui["rebake_after_smooth"] = run(bpy.ops.photo_pose.bake_series)
+# a marker moved by hand on a baked frame: the corrected point becomes that frame's keypoint
+# and the frame is keyed again at once (live, as G moves it)
+scene.frame_set(31)
+hand = photo_io.markers(photo)["left_hand"]
+for obj in bpy.context.selected_objects:
+    obj.select_set(False)
+hand.select_set(True)
+u0, v0 = photo_io.local_to_pixel(photo, hand.location)
+before_move = key_values()
+spot = photo_io.pixel_to_local(photo, u0 + 8.0, v0)
+hand.location.x = spot.x
+bpy.context.view_layer.update()
+hand.select_set(False)
+stored_after = series.stored(fig, model)[1]
+ui["marker_move"] = {"stored_px": [float(c) for c in stored_after[30, model.observed.index("left_hand")]],
+                     "want_px": [u0 + 8.0, v0], "keyed": frames_changed(before_move, key_values()),
+                     "status": fig.status, "hand_px": through_camera_px(31)}
+scene.frame_set(1)
+scene.frame_set(31)                        # scrubbed away and back: the corrected point stays
+ui["marker_move"]["kept_px"] = list(photo_io.local_to_pixel(photo, hand.location))
 ui["export_bvh"] = run(bpy.ops.photo_pose.export_animation, filepath=os.path.join(out_dir, "ui.bvh"), kind="BVH")
 ui["export_fbx"] = run(bpy.ops.photo_pose.export_animation, filepath=os.path.join(out_dir, "ui.fbx"), kind="FBX")
 ui["exported"] = [os.path.isfile(os.path.join(out_dir, n)) for n in ("ui.bvh", "ui.fbx")]
@@ -737,8 +757,8 @@ scene = bpy.context.scene
 fig = scene.photo_pose.figures[0]
 scene.frame_set(31)
 markers = photo_io.markers(fig.photo)
-errors = [np.hypot(*(np.array(photo_io.local_to_pixel(fig.photo, m.location)) - pixels[30, model.observed.index(j)]))
-          for j, m in markers.items()]
+errors = [np.hypot(*(np.array(photo_io.local_to_pixel(fig.photo, m.location))     # the hand as corrected
+                     - stored_after[30, model.observed.index(j)])) for j, m in markers.items()]
 ui["reload"] = {"frames": len(series.stored(fig, model)[0]), "marker_error_px": float(max(errors)),
                 "overrides": len(fig.overrides), "keys": sorted({len(v) for v in keys_of(fig.rig).values()})}
 report["ui"] = ui

@@ -245,6 +245,38 @@ out["flip_nothing_selected"] = call(bpy.ops.photo_pose.flip_near_end)
 out["inset_nothing_selected"] = single.flip_view(fig) is None
 fig.segment_index = [item.name for item in fig.segments].index("left_forearm")
 
+# A marker moved by hand (as G does: the selected marker's location changes) re-poses the rig
+# live: the rig's hand follows it onto the new pixel; an unselected marker moved by a script
+# does not (scrubbing a series moves markers too).
+hand = markers["left_hand"]
+for obj in bpy.context.selected_objects:
+    obj.select_set(False)
+hand.select_set(True)
+u0, v0 = photo_io.local_to_pixel(fig.photo, hand.location)
+target = photo_io.pixel_to_local(fig.photo, u0 + 12.0, v0 - 9.0)
+hand.location.x, hand.location.y = target.x, target.y
+bpy.context.view_layer.update()
+
+
+def hand_px():
+    bpy.context.view_layer.update()
+    posed = harness.submodule("bridge.bonemap").posed_joints(rig, model)
+    p = world_to_camera_view(scene, fig.camera, Vector(posed["left_hand"]))
+    return [p.x * width, (1 - p.y) * height]
+
+
+out["marker_moved"] = {"hand_px": hand_px(), "want": [u0 + 12.0, v0 - 9.0], "status": fig.status}
+hand.select_set(False)
+back = photo_io.pixel_to_local(fig.photo, u0, v0)
+hand.location.x, hand.location.y = back.x, back.y
+bpy.context.view_layer.update()
+out["marker_moved"]["unselected_ignored"] = hand_px()
+hand.select_set(True)
+hand.location.x = back.x + 1e-9                       # nudged while selected: posed from the marker again
+bpy.context.view_layer.update()
+out["marker_moved"]["back_px"] = hand_px()
+hand.select_set(False)
+
 # A second photo is a second figure; the first keeps its markers, scale and pose.
 first_pose = {n: p.copy() for n, p in rig_joints().items()}
 first_s = fig.s
