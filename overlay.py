@@ -1,5 +1,6 @@
 # SPDX-License-Identifier: GPL-3.0-or-later
-"""Viewport drawings: the depth-ambiguity ghost (a magenta drawing of where the selected segment's
+"""Viewport drawings: the joint overlay (markers ringed in their side's colour, lines between
+joints, hidden joints where the solve puts them, names), the depth-ambiguity ghost (a magenta drawing of where the selected segment's
 limb would go if its near end were flipped), the side-view inset (the pose and that ghost seen
 from the side, in the corner of every 3D view: depth is what a flip changes, and the camera view
 where the user works cannot show it), and the person boxes of Detect Joints (the box the user
@@ -24,9 +25,19 @@ INSET_TEXT = (0.9, 0.9, 0.9, 1.0)
 #: The inset's size and margin in pixels at a UI scale of 1.
 INSET_SIZE = (190, 220)
 INSET_MARGIN = 12
+#: The joint overlay: markers ringed by side (the subject's left blue, right red, the middle
+#: white), lines between marked joints, hidden joints where the solve puts them, grey.
+LEFT_COLOR = (0.35, 0.65, 1.0, 1.0)
+RIGHT_COLOR = (1.0, 0.42, 0.3, 1.0)
+MIDDLE_COLOR = (1.0, 1.0, 1.0, 1.0)
+LINK_COLOR = (1.0, 1.0, 1.0, 0.55)
+HIDDEN_JOINT_COLOR = (0.75, 0.75, 0.75, 0.85)
+RING_POINTS = 20
 #: The last flip drawn, ``(its single.ghost_key, its single.FlipView, its world lines)``: redraws
 #: reuse it until something changes.
 _last: list = [None, None, []]
+#: The last joint overlay drawn, ``(its key, its drawing)``.
+_joints: list = [None, None]
 def box_lines(fig) -> list[tuple[tuple[float, float, float, float], list]]:
     """(colour, world-space line segments) of the figure's person boxes on its photo."""
     from .bridge import photo as photo_io
@@ -43,6 +54,103 @@ def box_lines(fig) -> list[tuple[tuple[float, float, float, float], list]]:
                    for u, v in ((x0, y0), (x1, y0), (x1, y1), (x0, y1))]
         out.append((colour, [(tuple(corners[k]), tuple(corners[(k + 1) % 4])) for k in range(4)]))
     return out
+
+
+def side_color(joint: str) -> tuple[float, float, float, float]:
+    """A joint's colour by the subject's side (its name says which)."""
+    words = joint.lower().replace("-", "_").split("_")
+    if "left" in words or words[0] == "l":
+        return LEFT_COLOR
+    if "right" in words or words[0] == "r":
+        return RIGHT_COLOR
+    return MIDDLE_COLOR
+
+
+def _on_photo(photo, camera, world):
+    """Where the camera's ray through world point ``world`` meets the photo, world space."""
+    from mathutils import Vector
+
+    inverse = photo.matrix_world.inverted()
+    local = inverse @ Vector(world)
+    if camera is not None and camera.data is not None and camera.data.type == "PERSP":
+        eye = inverse @ camera.matrix_world.translation
+        if abs(local.z - eye.z) < 1e-12:
+            return None
+        t = eye.z / (eye.z - local.z)
+        local = eye + (local - eye) * t
+    return photo.matrix_world @ Vector((local.x, local.y, 0.0))
+
+
+def _ring(photo, centre, radius: float, dashed: bool = False) -> list:
+    """A circle of ``radius`` (world units) around ``centre`` in the photo's plane, as lines."""
+    import math
+
+    x = photo.matrix_world.to_3x3().col[0].normalized() * radius
+    y = photo.matrix_world.to_3x3().col[1].normalized() * radius
+    points = [centre + x * math.cos(2 * math.pi * k / RING_POINTS) + y * math.sin(2 * math.pi * k / RING_POINTS)
+              for k in range(RING_POINTS + 1)]
+    lines = [(tuple(points[k]), tuple(points[k + 1])) for k in range(RING_POINTS)]
+    return lines[::2] if dashed else lines
+
+
+def joint_drawing(fig) -> dict:
+    """The figure's joint overlay in world space: ``{"lines": [(colour, width, lines)], "labels":
+    [(world point, text, colour)]}`` -- a ring per marker in its side's colour (its size follows
+    the photo), a line between the markers of each segment, and each hidden joint (no marker, or
+    hidden on this frame) where the solve puts it on the photo: a dashed grey ring, grey lines to
+    its neighbours and its name with "(hidden)".  Empty when there is no photo."""
+    from .bridge import photo as photo_io
+
+    photo = fig.photo
+    if photo is None or photo.data is None or not photo.visible_get():
+        return {"lines": [], "labels": []}
+    model = figure.model_of(fig)
+    shown = {joint: m.matrix_world.translation.copy() for joint, m in photo_io.markers(photo).items()
+             if not m.hide_viewport and joint in model.joints}
+    radius = 0.012 * photo.scale[0] * max(photo.empty_display_size, 1e-9)
+    hidden: dict = {}
+    if shown and len(shown) < len(model.observed):
+        try:
+            _, world = single.world_targets(fig)
+            hidden = {j: p for j, p in ((j, _on_photo(photo, fig.camera, world[j])) for j in model.observed
+                                        if j not in shown) if p is not None}
+        except PhotoPoseError:
+            hidden = {}
+    by_colour: dict = {}
+    for joint, centre in shown.items():
+        by_colour.setdefault(side_color(joint), []).extend(_ring(photo, centre, radius))
+    links, faint = [], []
+    for seg in model.segments:
+        ends = [shown.get(seg.a, hidden.get(seg.a)), shown.get(seg.b, hidden.get(seg.b))]
+        if ends[0] is None or ends[1] is None:
+            continue
+        (links if seg.a in shown and seg.b in shown else faint).append((tuple(ends[0]), tuple(ends[1])))
+    dashed = [line for centre in hidden.values() for line in _ring(photo, centre, radius, dashed=True)]
+    lines = [(LINK_COLOR, 1.5, links), (HIDDEN_JOINT_COLOR, 1.0, faint), (HIDDEN_JOINT_COLOR, 2.0, dashed)]
+    lines += [(colour, 2.0, ring) for colour, ring in by_colour.items()]
+    labels = [(tuple(p), joint.replace("_", " "), side_color(joint)) for joint, p in shown.items()]
+    labels += [(tuple(p), joint.replace("_", " ") + " (hidden)", HIDDEN_JOINT_COLOR) for joint, p in hidden.items()]
+    return {"lines": [item for item in lines if item[2]], "labels": labels}
+
+
+def _joint_overlay(scene) -> dict | None:
+    fig = figure.active_or_none(scene)
+    if fig is None:
+        return None
+    try:
+        key = single.ghost_key(fig) + (tuple(m.hide_viewport for m in _marker_objects(fig)),)
+        if key != _joints[0]:
+            _joints[:] = [None, None]
+            _joints[:] = [key, joint_drawing(fig)]
+    except PhotoPoseError:
+        return None
+    return _joints[1]
+
+
+def _marker_objects(fig) -> list:
+    from .bridge import photo as photo_io
+
+    return list(photo_io.markers(fig.photo).values()) if fig.photo is not None else []
 
 
 def _ui_scale() -> float:
@@ -180,15 +288,50 @@ def _draw_view() -> None:
     if fig is not None:
         for colour, lines in box_lines(fig):
             _draw_lines(colour, lines, 2.0, viewport)
+    if settings.show_joints:
+        drawing = _joint_overlay(scene)
+        for colour, width, lines in (drawing or {}).get("lines", ()):
+            _draw_lines(colour, lines, width, viewport)
     if settings.show_ghost and _flip(scene) is not None and _last[2]:
         _draw_lines(GHOST_COLOR, _last[2], 3.0, viewport)
 
 
+def _draw_names() -> None:
+    """The joints' names beside their markers (region pixels)."""
+    import blf
+    from bpy_extras import view3d_utils
+
+    drawing = _joint_overlay(bpy.context.scene)
+    if not drawing or not drawing["labels"]:
+        return
+    region, view = bpy.context.region, bpy.context.region_data
+    scale = _ui_scale()
+    blf.size(0, 10 * scale)
+    blf.enable(0, blf.SHADOW)                 # readable on a light photo and on a dark one
+    blf.shadow(0, 3, 0.0, 0.0, 0.0, 0.9)
+    blf.shadow_offset(0, 1, -1)
+    for world, text, colour in drawing["labels"]:
+        at = view3d_utils.location_3d_to_region_2d(region, view, world)
+        if at is None:
+            continue
+        blf.color(0, *colour)
+        blf.position(0, at.x + 7 * scale, at.y + 4 * scale, 0)
+        blf.draw(0, text)
+    blf.disable(0, blf.SHADOW)
+
+
+def _draw_pixels() -> None:
+    settings = getattr(bpy.context.scene, "photo_pose", None)
+    if settings is None:
+        return
+    if settings.show_joints and settings.show_names:
+        _draw_names()
+    if settings.show_inset:
+        _draw_inset()
+
+
 def _draw_inset() -> None:
     scene = bpy.context.scene
-    settings = getattr(scene, "photo_pose", None)
-    if settings is None or not settings.show_inset:
-        return
     view = _flip(scene)
     if view is None:
         return
@@ -210,10 +353,11 @@ def _draw_inset() -> None:
 
 def register_overlay() -> None:
     _handles.append(bpy.types.SpaceView3D.draw_handler_add(_draw_view, (), "WINDOW", "POST_VIEW"))
-    _handles.append(bpy.types.SpaceView3D.draw_handler_add(_draw_inset, (), "WINDOW", "POST_PIXEL"))
+    _handles.append(bpy.types.SpaceView3D.draw_handler_add(_draw_pixels, (), "WINDOW", "POST_PIXEL"))
 
 
 def unregister_overlay() -> None:
     while _handles:
         bpy.types.SpaceView3D.draw_handler_remove(_handles.pop(), "WINDOW")
     _last[:] = [None, None, []]
+    _joints[:] = [None, None]

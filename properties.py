@@ -326,6 +326,10 @@ class PHOTOPOSE_PG_settings(bpy.types.PropertyGroup):
 
     figures: CollectionProperty(type=PHOTOPOSE_PG_figure)
     figure_index: IntProperty(name="Figure", description="The figure the panel shows and edits")
+    show_joints: BoolProperty(name="Joint Overlay", default=True,
+                              description="Ring each marker in its side's colour (the subject's left blue, right "
+                              "red), draw lines between joints and hidden joints where the solve puts them (grey)")
+    show_names: BoolProperty(name="Names", default=True, description="Write each joint's name beside its marker")
     show_ghost: BoolProperty(name="Flip Ghost", default=True,
                              description="Draw in magenta where the selected segment's limb would go if flipped")
     show_inset: BoolProperty(name="Side View", default=True,

@@ -12,18 +12,33 @@ from ..bridge import figure, single
 from ..bridge import rig as rig_io
 
 
+#: The segment list's columns as fractions of its width: segment, nearer end, sure, flip.
+COLUMNS = (0.42, 0.28, 0.18, 0.12)
+
+
 def segment_columns(layout) -> list:
-    """The segment list's four columns (segment 40 %, nearer end 35 %, sure 15 %, flip) as fixed
-    fractions of the width, for its header and every row alike: the names get the room (the
-    selected segment's length is edited below the list)."""
+    """The segment list's four columns (:data:`COLUMNS`) as fixed fractions of the width, for its
+    header and every row alike, so that the short names (:func:`short_name`) and the percentages
+    fit at the default sidebar width (the selected segment's length is edited below the list)."""
     columns = []
-    rest = layout
-    for factor in (0.40, 0.58, 0.60):
-        split = rest.split(factor=factor, align=True)
+    rest, left = layout, 1.0
+    for fraction in COLUMNS[:-1]:
+        split = rest.split(factor=fraction / left, align=True)
         columns.append(split.row(align=True))
-        rest = split
+        rest, left = split, left - fraction
     columns.append(rest.row(align=True))
     return columns
+
+
+def short_name(name: str, side_of: str = "") -> str:
+    """A joint or segment name as the list shows it: spaces for underscores, the subject's side
+    as L / R ("L forearm"), and no side at all when it is ``side_of``'s own (the nearer end of
+    "left_forearm" is "elbow")."""
+    words = name.split("_")
+    own = side_of.split("_")[0] if side_of else ""
+    if words[0] in ("left", "right") and len(words) > 1:
+        words = words[1:] if words[0] == own else [words[0][0].upper()] + words[1:]
+    return " ".join(words)
 
 
 def wrapped(layout, text: str, icon: str = "NONE", width: int = 38) -> None:
@@ -47,8 +62,8 @@ class PHOTOPOSE_UL_segments(bpy.types.UIList):
     def draw_item(self, context, layout, data, item, icon, active_data, active_property, index=0, flt_flag=0):
         name, near, sure_column, flip_column = segment_columns(layout)
         check = item.name in figure.check_first(data)
-        name.label(text=item.name.replace("_", " "), icon="ERROR" if check else "NONE")
-        near.label(text=(item.b if item.near_b else item.a).replace("_", " "))
+        name.label(text=short_name(item.name), icon="ERROR" if check else "NONE")
+        near.label(text=short_name(item.b if item.near_b else item.a, item.name))
         sure = figure.near_confidence(data).get(item.name)
         sure_column.label(text=f"{sure:.0%}" if sure is not None else "")    # under its header
         flip = flip_column.operator("photo_pose.flip_near_end", text="", icon="ARROW_LEFTRIGHT")
@@ -183,7 +198,10 @@ class PHOTOPOSE_PT_joints(_Step, bpy.types.Panel):
         row = layout.row(align=True)        # one button a row: readable at the default sidebar width
         row.operator("photo_pose.import_keypoints", icon="IMPORT")
         row.operator("photo_pose.import_tracks", text="", icon="TRACKER")
-        layout.label(text="Left and right: the subject's own", icon="INFO")
+        wrapped(layout, "Left and right: the subject's own (left blue, right red)", icon="INFO")
+        row = layout.row(align=True)
+        row.prop(settings, "show_joints", toggle=True, icon="OUTLINER_DATA_ARMATURE")
+        row.prop(settings, "show_names", toggle=True, icon="SMALL_CAPS")
 
 
 class PHOTOPOSE_PT_near_ends(_Step, bpy.types.Panel):
@@ -192,7 +210,7 @@ class PHOTOPOSE_PT_near_ends(_Step, bpy.types.Panel):
     icon = "VIEW_PERSPECTIVE"
 
     def draw_step(self, layout, settings, fig):
-        for column, text in zip(segment_columns(layout.row()), ("Segment", "Nearer End", "Sure", "")):
+        for column, text in zip(segment_columns(layout.row()), ("Segment", "Nearer", "Sure", "")):
             column.label(text=text)         # the list's columns, as PHOTOPOSE_UL_segments draws them
         layout.template_list("PHOTOPOSE_UL_segments", "", fig, "segments", fig, "segment_index", rows=4)
         if 0 <= fig.segment_index < len(fig.segments):   # the selected segment's relative length

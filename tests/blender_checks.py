@@ -89,6 +89,16 @@ def check_single_photo(r: dict) -> None:
     assert r["ghost"] == {"lines": 1, "hand_moves": True, "elbow_stays": True}
     assert r["ghost_spine_lines"] >= 5          # the spine carries the shoulders, both arms
     inset = r["inset"]                         # the side-view inset (#14)
+    joints = r["joint_overlay"]                # markers ringed by side, names, the hidden elbow (#14)
+    assert "left elbow (hidden)" in joints["labels"] and "left hand" in joints["labels"]
+    assert len(joints["labels"]) == 12 and joints["rings"] == 11 * 20     # 11 markers, 20 lines a ring
+    assert joints["left"] != joints["right"] != joints["middle"] != joints["left"]
+    for side in ("left", "right"):
+        assert joints[side] + [] in [list(c) for c in joints["colours"]]
+    # the hidden elbow lies on the photo between the marked shoulder and hand (inferred, not invented)
+    lo = [min(a, b) - 80 for a, b in zip(joints["shoulder_px"], joints["hand_px"])]
+    hi = [max(a, b) + 80 for a, b in zip(joints["shoulder_px"], joints["hand_px"])]
+    assert all(l <= e <= h for l, e, h in zip(lo, joints["elbow_px"], hi)), joints
     assert inset["flipped"] == ["left_forearm"] and r["flip_selected"][0] == ["FINISHED"]
     for drawn in (inset["before"], inset["after"]):
         assert drawn["inside"] and inset["ghost_colour"] in drawn["colours"]

@@ -93,6 +93,19 @@ tool["click_error_px"] = max(float(np.abs(np.array(photo_io.local_to_pixel(fig.p
                              for j, p in clicks.items())
 out["tool"] = tool
 out["hidden_elbow_solve"] = call(bpy.ops.photo_pose.auto_near_ends)  # the core infers the elbow
+# The joint overlay (#14): a ring per marker in its side's colour, lines between marked joints, the
+# hidden elbow drawn where the solve puts it (on the photo, between shoulder and hand), named
+overlay = harness.submodule("overlay")
+drawn = overlay.joint_drawing(fig)
+labels = {text: world for world, text, _ in drawn["labels"]}
+elbow_px = photo_io.local_to_pixel(fig.photo, fig.photo.matrix_world.inverted() @ Vector(labels["left elbow (hidden)"]))
+out["joint_overlay"] = {
+    "labels": sorted(labels), "colours": sorted({tuple(c) for c, _, _ in drawn["lines"]}),
+    "widths": sorted({w for _, w, _ in drawn["lines"]}),
+    "rings": sum(len(lines) for c, w, lines in drawn["lines"] if w == 2.0 and c != overlay.HIDDEN_JOINT_COLOR),
+    "elbow_px": list(elbow_px), "hand_px": list(clicks["left_hand"]), "shoulder_px": list(clicks["left_shoulder"]),
+    "left": list(overlay.side_color("left_elbow")), "right": list(overlay.side_color("right_knee")),
+    "middle": list(overlay.side_color("neck"))}
 bpy.ops.photo_pose.import_keypoints(filepath=sample)  # back to the full set of markers
 
 bad_keypoints = os.path.join(work, "bad.json")

@@ -229,8 +229,15 @@ def handle(request):
         x, y, w, h = harness.submodule("overlay").inset_rect(area, region)
         return {"x": round(region.x + x), "y": round(window.height - (region.y + y + h)), "w": round(w),
                 "h": round(h)}
-    if cmd == "only_rig_selectable":   # a click meant for the rig cannot select the photo or a marker
-        rig = figure().rig
+    if cmd == "marker_point":  # where a joint's marker is in the 3D view now (to click it)
+        window, area, region = view3d()
+        photo_io = harness.submodule("bridge.photo")
+        marker = photo_io.markers(figure().photo)[request["joint"]]
+        x, y = view3d_utils.location_3d_to_region_2d(region, area.spaces.active.region_3d,
+                                                     marker.matrix_world.translation)
+        return {"x": region.x + x, "y": window.height - 1 - (region.y + y), "name": marker.name}
+    if cmd == "only_rig_selectable":   # a click meant for the rig (or "name") cannot select anything else
+        rig = bpy.data.objects[request["name"]] if "name" in request else figure().rig
         if request.get("on", True):
             held = {o.name: o.hide_select for o in bpy.context.scene.objects if o != rig}
             out.setdefault("unselectable", held)

@@ -10,7 +10,8 @@ step.  ``python3 gui_drive.py WORK`` (the root's system Python; needs xdotool).
 5. click a row of the segment list, then that row's flip arrow;
 6. drag the scale slider (``s / s_min``) 20 px to the right with the mouse (press, move, release);
 7. back in the camera view (Numpad 0), press F over the 3D view: the selected segment flips back
-   and the side-view inset in the view's corner redraws (its pixels compared before and after).
+   and the side-view inset in the view's corner redraws (its pixels compared before and after);
+8. click the left hand's marker, G, move the mouse, click: the rig follows the marker live.
 
 Where a button is comes from Blender (``locate``, see ``gui_locate.py``); after each step
 Blender records its own state (``record``), which the test asserts on.  Any failure exits
@@ -147,5 +148,29 @@ def changed(region: str) -> int:
 inset = "%dx%d+%d+%d" % (box["w"], box["h"], drive.left + box["x"], drive.top + box["y"])
 beside = "%dx%d+%d+%d" % (box["w"], box["h"], drive.left + box["x"] + box["w"] + 20, drive.top + box["y"])
 ask({"cmd": "record", "step": "inset", "inset_px": changed(inset), "outside_px": changed(beside)})
+
+# 8. A marker moved with G (only that marker selectable while it is clicked, as the rig in 4.):
+#    the rig is posed again live, onto the marker's new place.
+spot = ask({"cmd": "marker_point", "joint": "left_hand"})
+ask({"cmd": "only_rig_selectable", "name": spot["name"]})
+for attempt in range(1, 4):
+    xdo("mousemove", *at(spot["x"], spot["y"]))
+    xdo("click", "1")
+    picked = ask({"cmd": "record", "step": "select_marker", "operator": "view3d.select", "attempt": attempt})
+    if picked["waited"] and spot["name"] in picked["selected"]:
+        break
+    print("select_marker attempt %d selected %r; again" % (attempt, picked["selected"]), flush=True)
+else:
+    sys.exit("three clicks on the left hand's marker did not select it")
+ask({"cmd": "only_rig_selectable", "on": False})
+ask({"cmd": "record", "step": "before_move"})
+xdo("key", "g")
+for _ in range(6):
+    subprocess.run(["xdotool", "mousemove_relative", "--", "4", "2"], check=True)
+    time.sleep(0.05)
+time.sleep(0.3)
+xdo("click", "1")
+ask({"cmd": "record", "step": "marker_moved", "operator": "transform.translate"})
+screenshot("11-marker-moved.png")
 ask({"cmd": "quit"})
 print("driver done", flush=True)

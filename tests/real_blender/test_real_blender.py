@@ -483,7 +483,7 @@ def test_real_blender_detect_joints_in_a_window(runner, built_zip):
 
 SHOTS = ("1-placing-joints.png", "2-joints-placed.png", "3-auto-near-ends.png", "4-create-rig.png",
          "5-side-view.png", "6-select-segment.png", "7-flip-near-end.png", "8-drag-scale.png",
-         "9-side-view-inset.png", "10-flip-key.png")
+         "9-side-view-inset.png", "10-flip-key.png", "11-marker-moved.png")
 
 
 def test_real_blender_drives_the_ui(runner, built_zip):
@@ -560,6 +560,16 @@ def test_real_blender_drives_the_ui(runner, built_zip):
     assert key["rig_reprojection_px"] < 0.5
     assert steps["inset"]["inset_px"] > 100, steps["inset"]           # the inset redrew the flip
     assert steps["inset"]["outside_px"] < steps["inset"]["inset_px"] / 4, steps["inset"]
+    # a marker moved with G (#14): the rig follows it live, still on every marker
+    moved, was = steps["marker_moved"], steps["before_move"]
+    assert steps["select_marker"]["waited"] and 1 <= steps["select_marker"]["attempt"] <= 3
+    assert moved["waited"] and moved["operator"]["idname"] == "transform.translate"
+    shift = [a - b for a, b in zip(moved["markers"]["left_hand"], was["markers"]["left_hand"])]
+    assert abs(shift[0]) > 3, shift                              # the marker moved with the mouse
+    assert {j: p for j, p in moved["markers"].items() if j != "left_hand"} == \
+           {j: p for j, p in was["markers"].items() if j != "left_hand"}
+    assert moved["pose"] != was["pose"] and moved["rig_reprojection_px"] < 0.5, moved
+    assert moved["status"].startswith("left hand moved: posed again"), moved["status"]
 
     for name in SHOTS:
         assert (shots / name).read_bytes()[:8] == b"\x89PNG\r\n\x1a\n", name
