@@ -39,7 +39,7 @@ _last: list = [None, None, []]
 #: The last joint overlay drawn, ``(its key, its drawing)``.
 _joints: list = [None, None]
 def box_lines(fig) -> list[tuple[tuple[float, float, float, float], list]]:
-    """(colour, world-space line segments) of the figure's person boxes on its photo."""
+    """(colour, world-space line segments) of the figure's person boxes and height ruler on its photo."""
     from .bridge import photo as photo_io
 
     photo = fig.photo
@@ -53,6 +53,10 @@ def box_lines(fig) -> list[tuple[tuple[float, float, float, float], list]]:
         corners = [photo.matrix_world @ photo_io.pixel_to_local(photo, u, v)
                    for u, v in ((x0, y0), (x1, y0), (x1, y1), (x0, y1))]
         out.append((colour, [(tuple(corners[k]), tuple(corners[(k + 1) % 4])) for k in range(4)]))
+    ruler = figure.ruler(fig)
+    if ruler is not None:               # Measure Height: head to feet
+        ends = [tuple(photo.matrix_world @ photo_io.pixel_to_local(photo, u, v)) for u, v in (ruler[:2], ruler[2:])]
+        out.append((PICK_COLOR, [tuple(ends)]))
     return out
 
 

@@ -59,6 +59,7 @@ ESTIMATED_LENGTHS = "estimated_lengths"
 PHOTO_LENS = "photo_lens"
 PHOTO_LENS_NOTE = "photo_lens_note"
 DETECT_BOX = "detect_box"
+RULER = "height_ruler"
 PERSON_BOX = "person_box"
 SERIES_FRAMES = "series_frames"
 SERIES_BY_NUMBER = "series_by_number"
@@ -159,6 +160,19 @@ def set_detect_box(fig: Any, box: tuple[float, float, float, float] | None) -> N
         fig.pop(DETECT_BOX, None)
     else:
         fig[DETECT_BOX] = [float(v) for v in box]
+
+
+def ruler(fig: Any) -> tuple[float, float, float, float] | None:
+    """The height ruler being drawn on the photo ``(u0, v0, u1, v1)`` pixels, or None."""
+    found = fig.get(RULER)
+    return tuple(float(v) for v in found) if found is not None and len(found) == 4 else None
+
+
+def set_ruler(fig: Any, line: tuple[float, float, float, float] | None) -> None:
+    if line is None:
+        fig.pop(RULER, None)
+    else:
+        fig[RULER] = [float(v) for v in line]
 
 
 def person_box(fig: Any) -> tuple[float, ...] | None:

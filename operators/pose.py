@@ -3,14 +3,18 @@
 
 from __future__ import annotations
 
+import math
+
 import bpy
-from bpy.props import FloatProperty, IntProperty, StringProperty
+from bpy.props import FloatProperty, FloatVectorProperty, IntProperty, StringProperty
 
 from ..bridge import figure, series, single
 from ..bridge import bonemap as bonemap_io
+from ..bridge import photo as photo_io
 from ..bridge import rig as rig_io
-from ..core.errors import InputError
+from ..core.errors import InputError, PhotoPoseError
 from .common import NeedsFigure, figure_ready, figure_with, reports_errors
+from .place import pixel_under_mouse
 
 
 class PHOTOPOSE_OT_auto_near_ends(NeedsFigure, bpy.types.Operator):
@@ -113,14 +117,89 @@ class PHOTOPOSE_OT_scale_from_height(NeedsFigure, bpy.types.Operator):
                           description="How tall the figure stands in the photo, in pixels")
 
     def invoke(self, context, event):
+        fig = figure.active_or_none(context.scene)
+        if fig is not None:
+            self.pixels = fig.height_px           # the last measured (Measure Height) or typed height
         return context.window_manager.invoke_props_dialog(self)
 
     @reports_errors
     def execute(self, context):
         fig = figure.active(context.scene)
         single.set_scale(fig, single.scale_from_height(fig, self.pixels))
+        fig.height_px = self.pixels
         single.repose(fig)
         return {"FINISHED"}
+
+
+class PHOTOPOSE_OT_measure_height(bpy.types.Operator):
+    """Measure the figure's height on the photo: click the top of the head, then the feet; s is
+    set from it (Scale from Height) and a series' From Height scale uses it"""
+
+    bl_idname = "photo_pose.measure_height"
+    bl_label = "Measure Height"
+    bl_options = {"REGISTER", "UNDO"}
+
+    top: FloatVectorProperty(name="Top", size=2, description="The top of the head, photo pixels (top-left origin)")
+    bottom: FloatVectorProperty(name="Bottom", size=2, description="The soles of the feet, photo pixels")
+
+    @classmethod
+    def poll(cls, context):
+        return figure_ready(cls, context)
+
+    @reports_errors
+    def execute(self, context):
+        fig = figure.active(context.scene)
+        figure.set_ruler(fig, None)
+        pixels = math.dist(self.top, self.bottom)
+        if not pixels >= 1.0:
+            raise InputError(f"the head ({self.top[0]:.0f}, {self.top[1]:.0f}) and the feet ({self.bottom[0]:.0f}, "
+                             f"{self.bottom[1]:.0f}) are {pixels:.1f} px apart: click two points at least 1 px apart")
+        s = single.scale_from_height(fig, pixels)      # refuses before anything changes
+        fig.height_px = pixels
+        single.set_scale(fig, s)
+        self.report({"INFO"}, f"the figure is {pixels:.0f} px tall on the photo: s = {fig.s:.4g}")
+        return {"FINISHED"}
+
+    def invoke(self, context, event):
+        if context.area is None or context.area.type != "VIEW_3D":
+            self.report({"ERROR"}, "Measure Height works in a 3D Viewport, on the photo")
+            return {"CANCELLED"}
+        try:
+            self._fig = figure.active(context.scene)
+            self._photo = figure.photo_of(self._fig)
+        except PhotoPoseError as exc:
+            self.report({"ERROR"}, str(exc))
+            return {"CANCELLED"}
+        self._start = None
+        photo_io.look_through_camera(context, self._fig.camera)
+        context.area.header_text_set("Measure Height: click the top of the head — Esc/right-click: cancel")
+        context.window_manager.modal_handler_add(self)
+        return {"RUNNING_MODAL"}
+
+    def modal(self, context, event):
+        if event.type in {"ESC", "RIGHTMOUSE"}:
+            figure.set_ruler(self._fig, None)
+            context.area.header_text_set(None)
+            context.area.tag_redraw()
+            return {"CANCELLED"}
+        if event.type not in {"LEFTMOUSE", "MOUSEMOVE"}:
+            return {"PASS_THROUGH"}
+        pixel = pixel_under_mouse(context, self._photo, event)
+        if pixel is None:
+            return {"RUNNING_MODAL"}
+        if self._start is None:
+            if event.type == "LEFTMOUSE" and event.value == "PRESS":
+                self._start = pixel
+            return {"RUNNING_MODAL"}
+        figure.set_ruler(self._fig, (*self._start, *pixel))      # drawn live by the overlay
+        context.area.header_text_set(f"Measure Height: {math.dist(self._start, pixel):.0f} px — click the feet "
+                                     "— Esc/right-click: cancel")
+        context.area.tag_redraw()
+        if event.type == "LEFTMOUSE" and event.value == "PRESS":
+            context.area.header_text_set(None)
+            self.top, self.bottom = self._start, pixel
+            return self.execute(context)
+        return {"RUNNING_MODAL"}
 
 
 class PHOTOPOSE_OT_add_constraint(NeedsFigure, bpy.types.Operator):
@@ -258,6 +337,7 @@ class PHOTOPOSE_OT_remove_unused_rigs(bpy.types.Operator):
 
 
 classes = (PHOTOPOSE_OT_auto_near_ends, PHOTOPOSE_OT_ranked_near_ends, PHOTOPOSE_OT_flip_near_end,
-           PHOTOPOSE_OT_reset_scale, PHOTOPOSE_OT_scale_from_height, PHOTOPOSE_OT_add_constraint,
+           PHOTOPOSE_OT_reset_scale, PHOTOPOSE_OT_scale_from_height, PHOTOPOSE_OT_measure_height,
+           PHOTOPOSE_OT_add_constraint,
            PHOTOPOSE_OT_remove_constraint, PHOTOPOSE_OT_solve_scale, PHOTOPOSE_OT_use_minimum,
            PHOTOPOSE_OT_create_rig, PHOTOPOSE_OT_remove_unused_rigs)

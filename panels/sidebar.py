@@ -248,6 +248,7 @@ class PHOTOPOSE_PT_scale(_Step, bpy.types.Panel):
         row = layout.row(align=True)
         row.operator("photo_pose.reset_scale", icon="LOOP_BACK")
         row.operator("photo_pose.scale_from_height", icon="EMPTY_SINGLE_ARROW")
+        row.operator("photo_pose.measure_height", text="", icon="DRIVER_DISTANCE")   # the ruler: click head, feet
         row = layout.row()
         row.template_list("PHOTOPOSE_UL_constraints", "", fig, "constraints", fig, "constraint_index", rows=2)
         col = row.column(align=True)

@@ -113,6 +113,11 @@ def check_single_photo(r: dict) -> None:
     assert moved["status"] == "left hand moved: posed again", moved
     assert moved["unselected_ignored"] == moved["hand_px"]          # not the user's move: left alone
     assert max(abs(a - b) for a, b in zip(moved["back_px"], moved["want"])) > 10, moved
+    assert r["ruler_refused"][0] == ["ERROR"] and "0.2 px apart" in r["ruler_refused"][1]
+    assert r["ruler_refused_kept_s"]
+    assert r["ruler"][0] == ["FINISHED"] and not r["ruler_left_behind"]
+    assert r["ruler_s"][0] == pytest.approx(r["ruler_s"][1], rel=1e-5)        # s from the measured height
+    assert r["ruler_height_px"] == pytest.approx(r["ruler_want_px"], rel=1e-6)   # kept for the series
     assert r["hidden_elbow_solve"][0] == ["FINISHED"]
     assert r["rig_deleted"] == {"pointer_cleared": True, "solve": ["FINISHED"]}
     assert r["missing_photo"][0] == ["ERROR"] and "photo.png" in r["missing_photo"][1]

@@ -290,6 +290,17 @@ bpy.context.view_layer.update()
 out["marker_moved"]["back_px"] = hand_px()
 hand.select_set(False)
 
+# The height ruler (#14): head and feet clicked on the photo -> the figure's height in pixels -> s
+s_kept = fig.s
+out["ruler_refused"] = call(bpy.ops.photo_pose.measure_height, top=(300.0, 100.0), bottom=(300.0, 100.2))
+out["ruler_refused_kept_s"] = fig.s == s_kept
+tall = 0.0 + max(p[1] for p in pixels if p[1] == p[1]) - min(p[1] for p in pixels if p[1] == p[1])
+out["ruler"] = call(bpy.ops.photo_pose.measure_height, top=(320.0, 40.0), bottom=(320.0 + 0.0, 40.0 + 1.25 * tall))
+out["ruler_height_px"], out["ruler_want_px"] = fig.height_px, 1.25 * tall
+out["ruler_s"] = [fig.s, core_rec.scale_from_height(model, 1.25 * tall)]
+out["ruler_left_behind"] = fig.get("height_ruler") is not None
+bpy.ops.photo_pose.reset_scale()
+
 # A second photo is a second figure; the first keeps its markers, scale and pose.
 first_pose = {n: p.copy() for n, p in rig_joints().items()}
 first_s = fig.s

@@ -157,6 +157,9 @@ def state() -> dict:
         "pose": [list(b.rotation_quaternion) for b in fig.rig.pose.bones] if fig.rig is not None else [],
         "rig_reprojection_px": max(reprojection) if reprojection else None,
         "segment_index": fig.segment_index,
+        "height_px": fig.height_px,
+        "s_from_height": harness.submodule("core.solve.reconstruct").scale_from_height(
+            harness.submodule("bridge.figure").model_of(fig), fig.height_px),       # Taylor 3.3, no s_min check
         "view": view3d()[1].spaces.active.region_3d.view_perspective,
         "selected": sorted(o.name for o in bpy.context.selected_objects),
         "operator": last_operator(),
@@ -229,6 +232,13 @@ def handle(request):
         x, y, w, h = harness.submodule("overlay").inset_rect(area, region)
         return {"x": round(region.x + x), "y": round(window.height - (region.y + y + h)), "w": round(w),
                 "h": round(h)}
+    if cmd == "photo_point":   # where a photo pixel is in the 3D view now (to click it)
+        window, area, region = view3d()
+        photo_io = harness.submodule("bridge.photo")
+        photo = figure().photo
+        world = photo.matrix_world @ photo_io.pixel_to_local(photo, request["u"], request["v"])
+        x, y = view3d_utils.location_3d_to_region_2d(region, area.spaces.active.region_3d, world)
+        return {"x": region.x + x, "y": window.height - 1 - (region.y + y)}
     if cmd == "marker_point":  # where a joint's marker is in the 3D view now (to click it)
         window, area, region = view3d()
         photo_io = harness.submodule("bridge.photo")

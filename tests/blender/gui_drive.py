@@ -11,7 +11,8 @@ step.  ``python3 gui_drive.py WORK`` (the root's system Python; needs xdotool).
 6. drag the scale slider (``s / s_min``) 20 px to the right with the mouse (press, move, release);
 7. back in the camera view (Numpad 0), press F over the 3D view: the selected segment flips back
    and the side-view inset in the view's corner redraws (its pixels compared before and after);
-8. click the left hand's marker, G, move the mouse, click: the rig follows the marker live.
+8. click the left hand's marker, G, move the mouse, click: the rig follows the marker live;
+9. the height ruler: click its button, then two points of the photo (head, feet): s from that height.
 
 Where a button is comes from Blender (``locate``, see ``gui_locate.py``); after each step
 Blender records its own state (``record``), which the test asserts on.  Any failure exits
@@ -172,5 +173,15 @@ time.sleep(0.3)
 xdo("click", "1")
 ask({"cmd": "record", "step": "marker_moved", "operator": "transform.translate"})
 screenshot("11-marker-moved.png")
+
+# 9. Measure Height: the ruler button, a click on the photo at the head's pixel row, one at the feet's.
+HEAD, FEET = (320.0, 60.0), (320.0, 560.0)
+ask({"cmd": "record", "step": "before_ruler"})
+click("bpy.ops.photo_pose.measure_height(", "ruler_started", "12-ruler.png", row="bpy.ops.photo_pose.scale_from_height(")
+for u, v in (HEAD, FEET):
+    spot = ask({"cmd": "photo_point", "u": u, "v": v})
+    xdo("mousemove", *at(spot["x"], spot["y"]))
+    xdo("click", "1")
+ask({"cmd": "record", "step": "ruler", "operator": "photo_pose.measure_height"})
 ask({"cmd": "quit"})
 print("driver done", flush=True)

@@ -60,7 +60,7 @@ def test_installed_extension_runs_its_core_and_unregisters_cleanly(python, exten
         (False, True, False)
     assert report["numpy"].startswith("1.26")        # what Blender 4.2-5.0 ship
     assert report["typed_error"] == "ScaleError"
-    assert len(report["empty_scene"]) == 27               # every operator the extension has
+    assert len(report["empty_scene"]) == 28               # every operator the extension has
     for name, outcome in report["empty_scene"].items():   # nothing to act on: unavailable or an error
         assert outcome in (["poll"], ["ERROR"], ["CANCELLED"]), (name, outcome)
         assert report["empty_scene_unchanged"][name], name   # and the scene exactly as it was

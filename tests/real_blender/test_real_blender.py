@@ -483,7 +483,7 @@ def test_real_blender_detect_joints_in_a_window(runner, built_zip):
 
 SHOTS = ("1-placing-joints.png", "2-joints-placed.png", "3-auto-near-ends.png", "4-create-rig.png",
          "5-side-view.png", "6-select-segment.png", "7-flip-near-end.png", "8-drag-scale.png",
-         "9-side-view-inset.png", "10-flip-key.png", "11-marker-moved.png")
+         "9-side-view-inset.png", "10-flip-key.png", "11-marker-moved.png", "12-ruler.png")
 
 
 def test_real_blender_drives_the_ui(runner, built_zip):
@@ -570,6 +570,12 @@ def test_real_blender_drives_the_ui(runner, built_zip):
            {j: p for j, p in was["markers"].items() if j != "left_hand"}
     assert moved["pose"] != was["pose"] and moved["rig_reprojection_px"] < 0.5, moved
     assert moved["status"].startswith("left hand moved: posed again"), moved["status"]
+    # the height ruler (#14): two clicks on the photo, 500 px apart, set s from that height
+    ruler = steps["ruler"]
+    assert ruler["waited"] and ruler["operator"]["idname"] == "photo_pose.measure_height"
+    assert ruler["height_px"] == pytest.approx(500.0, abs=2.0), ruler["height_px"]   # a click is +-1 px
+    assert ruler["s"] == pytest.approx(ruler["s_from_height"], rel=1e-5) and ruler["s"] != steps["before_ruler"]["s"]
+    assert ruler["rig_reprojection_px"] < 0.5
 
     for name in SHOTS:
         assert (shots / name).read_bytes()[:8] == b"\x89PNG\r\n\x1a\n", name
