@@ -274,8 +274,10 @@ def fit_rig(fig: Any, bone_map: Any = None) -> str:
         figure.set_rig_size(fig, "")
         return ""
     height = bonemap_io.rig_height(rig, model, bone_map)       # may refuse: nothing written yet
+    before = fig.height
     fig.height = height
-    figure.set_rig_size(fig, f"'{rig.name}' is {height:.3g} m tall for this model: the photo is scaled to it")
+    change = f"Height {before:.3g} m -> {fig.height:.3g} m: " if abs(fig.height - before) > 5e-4 * before else ""
+    figure.set_rig_size(fig, f"{change}'{rig.name}' is {height:.3g} m tall for this model: the photo is scaled to it")
     return figure.rig_size(fig)
 
 

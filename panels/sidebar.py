@@ -140,7 +140,7 @@ class PHOTOPOSE_PT_main(_Sidebar, bpy.types.Panel):
             row = box.row(align=True)
             row.prop(fig, "lens_mm")
             row.prop(fig, "sensor_mm")
-        box.label(text=camera_io.describe(fig), icon="VIEW_CAMERA")
+        wrapped(box, camera_io.describe(fig), icon="VIEW_CAMERA")
         if fig.status:
             wrapped(layout, fig.status, icon="ERROR")
 
@@ -245,8 +245,8 @@ class PHOTOPOSE_PT_scale(_Step, bpy.types.Panel):
         layout.prop(fig, "s", slider=False)
         if low:
             layout.label(text=f"s_min {low:.4g}, set by {figure.limiting(fig).replace('_', ' ')}")
-        row = layout.row(align=True)
-        row.operator("photo_pose.reset_scale", icon="LOOP_BACK")
+        layout.operator("photo_pose.reset_scale", icon="LOOP_BACK")
+        row = layout.row(align=True)        # one button a row and the ruler: readable at the default width
         row.operator("photo_pose.scale_from_height", icon="EMPTY_SINGLE_ARROW")
         row.operator("photo_pose.measure_height", text="", icon="DRIVER_DISTANCE")   # the ruler: click head, feet
         row = layout.row()
@@ -302,13 +302,13 @@ class PHOTOPOSE_PT_rig(_Step, bpy.types.Panel):
             col.prop_search(item, "bone", fig.rig.data, "bones", text=item.segment.replace("_", " "))
             if item.chain or (item.bone and item.segment in bonemap_io.CHAIN_PARTS):
                 col.prop(item, "chain", text="   then")
-        layout.label(text=f"Lengths: {single.lengths_in_use(fig)} (human proportions;", icon="DRIVER_DISTANCE")
-        layout.label(text="the character is posed by direction, its bone lengths never enter the solve)")
+        wrapped(layout, f"Lengths: {single.lengths_in_use(fig)} (human proportions; the character is posed "
+                "by direction, its bone lengths never enter the solve)", icon="DRIVER_DISTANCE")
         size = figure.rig_size(fig)
         if size:
-            layout.label(text=size, icon="ARMATURE_DATA")
+            wrapped(layout, size, icon="ARMATURE_DATA")
         for line in figure.rig_warnings(fig):
-            layout.label(text=line, icon="ERROR")
+            wrapped(layout, line, icon="ERROR")
         if figure.series_length(fig):
             layout.operator("photo_pose.estimate_proportions", icon="DRIVER_DISTANCE")
         estimate = figure.estimated_lengths(fig)
@@ -352,6 +352,9 @@ class PHOTOPOSE_PT_series(_Step, bpy.types.Panel):
         if len(fig.flags):
             layout.label(text=f"{len(fig.flags)} flagged", icon="INFO")
             layout.template_list("PHOTOPOSE_UL_flags", "", fig, "flags", fig, "flag_index", rows=3)
+            if 0 <= fig.flag_index < len(fig.flags):   # the selected flag in full (a row cuts it)
+                flag = fig.flags[fig.flag_index]
+                wrapped(layout, f"Frame {flag.frame}: {flag.detail}", icon=PHOTOPOSE_UL_flags._ICONS.get(flag.kind, "DOT"))
             layout.operator("photo_pose.jump_to_flag", icon="TIME")
         if len(fig.overrides):
             row = layout.row()

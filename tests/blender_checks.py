@@ -341,6 +341,8 @@ def check_bone_maps(r: dict) -> None:
     assert [round(r["sizes"][k]["height"], 3) for k in ("0.5x", "1x", "3x")] == [0.9, 1.8, 5.4]
     assert r["sizes"]["0.6x legs"]["legs_px"] > 10      # the legs are shorter: posed by direction, not stretched
     assert "is 5.4 m tall for this model: the photo is scaled to it" in r["sizes"]["3x"]["rig_size"]
+    # Auto-Map says when it changes Height (#14: it changed silently)
+    assert r["sizes"]["3x"]["rig_size"].startswith("Height ") and " m -> 5.4 m: " in r["sizes"]["3x"]["rig_size"]
     assert r["save_map"][0] == ["FINISHED"] and r["preset_in_user_folder"]
     assert r["preset_spine"] == ["mixamorig:Spine", "mixamorig:Spine1", "mixamorig:Spine2"]   # a chain in JSON
     assert r["bad_name"][0] == ["ERROR"] and "plain file name" in r["bad_name"][1]
