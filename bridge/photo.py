@@ -15,6 +15,7 @@ metres, which the scale ``s`` and the rig's real height set.
 from __future__ import annotations
 
 import math
+from typing import Any
 
 import bpy
 import numpy as np
@@ -105,7 +106,79 @@ def look_through_camera(context: bpy.types.Context, camera: bpy.types.Object | N
     space.region_3d.view_perspective = "CAMERA"
     with context.temp_override(area=area, region=region, space_data=space):
         bpy.ops.view3d.view_center_camera()
+    _clear_of_overlap(context.scene, area, region, space.region_3d, camera)
     return True
+
+
+def visible_part(area: bpy.types.Area, region: bpy.types.Region) -> tuple[float, float, float, float]:
+    """The part of the 3D view's ``region`` no overlapping sidebar or toolbar covers:
+    ``(x0, y0, x1, y1)`` region pixels."""
+    x0, x1 = 0.0, float(region.width)
+    if bpy.context.preferences.system.use_region_overlap:
+        for other in area.regions:
+            if other.width <= 1 or other.height <= 1:
+                continue
+            if other.type == "UI" and other.x > region.x + region.width / 2:
+                x1 = min(x1, float(other.x - region.x))
+            elif other.type == "TOOLS" and other.x <= region.x + 1:
+                x0 = max(x0, float(other.x + other.width - region.x))
+    return x0, 0.0, x1, float(region.height)
+
+
+def camera_frame_px(scene: bpy.types.Scene, region: bpy.types.Region, view: Any, camera: bpy.types.Object):
+    """The camera frame's rectangle in the camera view, ``(x0, y0, x1, y1)`` region pixels."""
+    from bpy_extras import view3d_utils
+
+    corners = [camera.matrix_world @ corner for corner in camera.data.view_frame(scene=scene)]
+    points = [view3d_utils.location_3d_to_region_2d(region, view, corner) for corner in corners]
+    if any(p is None for p in points):
+        return None
+    xs, ys = [p.x for p in points], [p.y for p in points]
+    return min(xs), min(ys), max(xs), max(ys)
+
+
+#: Pixels the framed photo keeps from the visible part's edges.
+FRAME_MARGIN = 12
+
+
+def _clear_of_overlap(scene: bpy.types.Scene, area: bpy.types.Area, region: bpy.types.Region, view: Any,
+                      camera: bpy.types.Object) -> None:
+    """After Blender framed the camera in the whole region: zoom out and shift so that the frame
+    sits in the part an overlapping sidebar or toolbar does not cover (View > Frame Camera
+    Bounds fills the region, under the sidebar).  Blender's camera zoom: factor
+    ``(sqrt 2 + zoom / 50)^2 / 4`` of the frame's size; the offset moves the frame linearly."""
+    view.update()
+    frame = camera_frame_px(scene, region, view, camera)
+    if frame is None:
+        return
+    x0, y0, x1, y1 = visible_part(area, region)
+    width, height = frame[2] - frame[0], frame[3] - frame[1]
+    if width <= 0 or height <= 0:
+        return
+    shrink = min(1.0, (x1 - x0 - 2 * FRAME_MARGIN) / width, (y1 - y0 - 2 * FRAME_MARGIN) / height)
+    if shrink <= 0:
+        return
+    if shrink < 1.0:
+        factor = (math.sqrt(2.0) + view.view_camera_zoom / 50.0) ** 2 / 4.0 * shrink
+        view.view_camera_zoom = max(-30.0, min(600.0, 50.0 * (2.0 * math.sqrt(factor) - math.sqrt(2.0))))
+        view.update()
+    for _ in range(2):                  # the offset is linear in pixels: measure it, then place the frame
+        frame = camera_frame_px(scene, region, view, camera)
+        if frame is None:
+            return
+        want = ((x0 + x1) / 2 - (frame[0] + frame[2]) / 2, (y0 + y1) / 2 - (frame[1] + frame[3]) / 2)
+        if abs(want[0]) < 0.5 and abs(want[1]) < 0.5:
+            return
+        before = tuple(view.view_camera_offset)
+        view.view_camera_offset = (before[0] + 0.01, before[1] + 0.01)
+        view.update()
+        moved = camera_frame_px(scene, region, view, camera)
+        if moved is None:
+            return
+        per = ((moved[0] - frame[0]) / 0.01, (moved[1] - frame[1]) / 0.01)
+        view.view_camera_offset = (before[0] + (want[0] / per[0] if abs(per[0]) > 1e-6 else 0.0),
+                                   before[1] + (want[1] / per[1] if abs(per[1]) > 1e-6 else 0.0))
+        view.update()
 
 
 def create_camera(context: bpy.types.Context, photo: bpy.types.Object) -> bpy.types.Object:

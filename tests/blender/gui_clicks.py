@@ -72,8 +72,6 @@ def setup():
             bpy.ops.photo_pose.add_photo(filepath=path)
         out["view_after_add_photo"] = space.region_3d.view_perspective          # the camera's, by itself
         space.show_region_ui = True  # the sidebar, on the Photo Pose tab: its panel really draws
-        with bpy.context.temp_override(window=window, area=area, region=region):
-            bpy.ops.view3d.view_center_camera()
         bpy.ops.wm.redraw_timer(type="DRAW_WIN_SWAP", iterations=1)
         _, _, ui = sidebar()
         try:  # the tab list exists once the sidebar has drawn
@@ -82,8 +80,16 @@ def setup():
         except (AttributeError, TypeError) as exc:  # read-only before Blender 4.2
             out["tab"] = f"not selectable: {exc}"
         ui.tag_redraw()
+        bpy.ops.wm.redraw_timer(type="DRAW_WIN_SWAP", iterations=1)
+        with bpy.context.temp_override(window=window, area=area, region=region):
+            out["invoke"] = sorted(bpy.ops.photo_pose.place_joints("INVOKE_DEFAULT"))   # it frames the photo
+        space.region_3d.update()
         photo_io = harness.submodule("bridge.photo")
         photo = figure().photo
+        # the framed photo clear of the sidebar (#14: region overlap hid its right side)
+        out["frame_px"] = list(photo_io.camera_frame_px(bpy.context.scene, region, space.region_3d, figure().camera))
+        out["visible_px"] = list(photo_io.visible_part(area, region))
+        out["region_width"] = region.width
         model = harness.submodule("core.model").load_model("taylor_human")
         targets = []
         for joint in model.observed:
@@ -93,8 +99,6 @@ def setup():
             # window coordinates, origin top-left, as X11 sees them
             targets.append({"joint": joint, "skip": joint == SKIP,
                             "x": region.x + x, "y": window.height - 1 - (region.y + y)})
-        with bpy.context.temp_override(window=window, area=area, region=region):
-            out["invoke"] = sorted(bpy.ops.photo_pose.place_joints("INVOKE_DEFAULT"))
         out["expected"] = {j: p for j, p in doc["points"].items() if j != SKIP}
         write_json("targets.json", {"targets": targets, "window": [window.width, window.height]})
         bpy.app.timers.register(serve, first_interval=0.2)

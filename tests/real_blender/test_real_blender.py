@@ -509,6 +509,11 @@ def test_real_blender_drives_the_ui(runner, built_zip):
     # Add Photo on the startup scene: the cube kept, the viewport looking through the photo's camera
     assert report["cube_kept"] and report["view_before_add_photo"] == "PERSP"
     assert report["view_after_add_photo"] == "CAMERA"
+    # Place Joints frames the whole photo in the part of the view the sidebar does not cover
+    (fx0, fy0, fx1, fy1), (vx0, vy0, vx1, vy1) = report["frame_px"], report["visible_px"]
+    assert vx1 < report["region_width"] - 100 and vx1 - vx0 > 300, report       # the sidebar overlaps the view
+    assert vx0 <= fx0 and fx1 <= vx1 and vy0 <= fy0 and fy1 <= vy1, (report["frame_px"], report["visible_px"])
+    assert max(fx1 - fx0, fy1 - fy0) > 0.6 * min(vx1 - vx0, vy1 - vy0)     # and large, not a speck
     steps = report["steps"]
 
     placed = steps["placed"]
