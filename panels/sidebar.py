@@ -292,7 +292,7 @@ class PHOTOPOSE_PT_rig(_Step, bpy.types.Panel):
                          else "Press Auto-Map to drive this armature", icon="INFO")
             note = bonemap_io.resting_note(fig) if generated else ""
             if note:
-                layout.label(text=note)
+                wrapped(layout, note)
             return
         if fig.map_family:
             layout.label(text=f"Bone map: {fig.map_family.replace('_', ' ')}")

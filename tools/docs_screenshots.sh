@@ -14,6 +14,7 @@ SHOTS=(
   "4-create-rig.png 2-posed-rig.png 1280x800+0+0"
   "7-flip-near-end.png 3-flip-near-end.png 732x640+300+80"
   "8-drag-scale.png 4-drag-scale.png 732x640+300+80"
+  "10-flip-key.png 10-side-view-inset.png 1030x660+0+56"
   "series-2-baked.png 7-series-baked.png 732x640+300+80"
   "series-3-progress.png 8-series-progress.png 1050x370+0+430"
   "detect-joints.png 9-detect-joints.png 1280x800+0+0"
