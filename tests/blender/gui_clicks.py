@@ -162,6 +162,7 @@ def state() -> dict:
         "rig_reprojection_px": max(reprojection) if reprojection else None,
         "segment_index": fig.segment_index,
         "height_px": fig.height_px,
+        "show_joints": bpy.context.scene.photo_pose.show_joints,
         "s_from_height": harness.submodule("core.solve.reconstruct").scale_from_height(
             harness.submodule("bridge.figure").model_of(fig), fig.height_px),       # Taylor 3.3, no s_min check
         "view": view3d()[1].spaces.active.region_3d.view_perspective,
@@ -177,6 +178,8 @@ def arrived(request) -> bool:
     if "operator" in request:  # the click ran this operator (a new entry in the history)
         op = last_operator()
         return op is not None and op["idname"] == request["operator"] and op["pointer"] != seen["pointer"]
+    if "setting" in request:   # a toggle of the scene's settings took these values
+        return all(getattr(bpy.context.scene.photo_pose, k) == v for k, v in request["setting"].items())
     if "differs" in request:   # the figure's property moved (the s drag, a row selected)
         return any(getattr(figure(), key) != value for key, value in request["differs"].items())
     return True

@@ -12,7 +12,8 @@ step.  ``python3 gui_drive.py WORK`` (the root's system Python; needs xdotool).
 7. back in the camera view (Numpad 0), press F over the 3D view: the selected segment flips back
    and the side-view inset in the view's corner redraws (its pixels compared before and after);
 8. click the left hand's marker, G, move the mouse, click: the rig follows the marker live;
-9. the height ruler: click its button, then two points of the photo (head, feet): s from that height.
+9. the height ruler: click its button, then two points of the photo (head, feet): s from that height;
+10. the Joint Overlay toggle clicked off: the rings and names around a marker are no longer drawn.
 
 Where a button is comes from Blender (``locate``, see ``gui_locate.py``); after each step
 Blender records its own state (``record``), which the test asserts on.  Any failure exits
@@ -183,5 +184,15 @@ for u, v in (HEAD, FEET):
     xdo("mousemove", *at(spot["x"], spot["y"]))
     xdo("click", "1")
 ask({"cmd": "record", "step": "ruler", "operator": "photo_pose.measure_height"})
+
+# 10. The joint overlay: its pixels around the left shoulder's marker (ring, name, lines), with
+#     the overlay and after its toggle is clicked off.
+spot = ask({"cmd": "marker_point", "joint": "left_shoulder"})
+screenshot("13-overlay-on.png")
+click(".show_joints", "overlay_off", "14-overlay-off.png", row=".show_names", setting={"show_joints": False})
+around = "%dx%d+%d+%d" % (90, 40, drive.left + spot["x"] - 20, drive.top + spot["y"] - 20)
+shots = [os.path.join(work, name) + "[%s]" % around for name in ("13-overlay-on.png", "14-overlay-off.png")]
+out = subprocess.run(["compare", "-metric", "AE", "-fuzz", "2%"] + shots + ["null:"], capture_output=True, text=True)
+ask({"cmd": "record", "step": "overlay", "inset_px": int(float(out.stderr.split()[0]))})
 ask({"cmd": "quit"})
 print("driver done", flush=True)

@@ -483,7 +483,8 @@ def test_real_blender_detect_joints_in_a_window(runner, built_zip):
 
 SHOTS = ("1-placing-joints.png", "2-joints-placed.png", "3-auto-near-ends.png", "4-create-rig.png",
          "5-side-view.png", "6-select-segment.png", "7-flip-near-end.png", "8-drag-scale.png",
-         "9-side-view-inset.png", "10-flip-key.png", "11-marker-moved.png", "12-ruler.png")
+         "9-side-view-inset.png", "10-flip-key.png", "11-marker-moved.png", "12-ruler.png",
+         "13-overlay-on.png", "14-overlay-off.png")
 
 
 def test_real_blender_drives_the_ui(runner, built_zip):
@@ -581,6 +582,9 @@ def test_real_blender_drives_the_ui(runner, built_zip):
     assert ruler["height_px"] == pytest.approx(500.0, abs=2.0), ruler["height_px"]   # a click is +-1 px
     assert ruler["s"] == pytest.approx(ruler["s_from_height"], rel=1e-5) and ruler["s"] != steps["before_ruler"]["s"]
     assert ruler["rig_reprojection_px"] < 0.5
+    # the joint overlay is drawn (#14): clicking its toggle off changes the pixels around a marker
+    assert steps["ruler"]["show_joints"] and steps["overlay_off"]["waited"] and not steps["overlay_off"]["show_joints"]
+    assert steps["overlay"]["inset_px"] > 60, steps["overlay"]
 
     for name in SHOTS:
         assert (shots / name).read_bytes()[:8] == b"\x89PNG\r\n\x1a\n", name
