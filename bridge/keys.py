@@ -257,8 +257,10 @@ def edit_frame(fig: Any, number: int, result: Any) -> str:
             figure.set_override(fig, number, "near", seg.name, float(result.near[0, j]))
         else:
             figure.clear_override(fig, number, "near", seg.name)
-    # the s the user set (the pose may sit a little above it where hidden joints need the room)
-    own_s, s = float(fig[figure.SOLVED_S][k]), float(fig.get(figure.S_VALUE, result.s[0]))
+    # the s the user set (a flip that needs a larger s is not an s set by hand: the bake raises
+    # it too), kept never below this frame's s_min (the next bake could not honour it)
+    low = float(result.s_min[0])
+    own_s, s = max(float(fig[figure.SOLVED_S][k]), low), max(float(fig.get(figure.S_VALUE, result.s[0])), low)
     if abs(s - own_s) > 1e-6 * own_s:
         figure.set_override(fig, number, "s", "", s)
     else:

@@ -147,7 +147,8 @@ def set_scale(fig: Any, s: float | None = None) -> float:
     The property clamps a value below ``s_min`` and its update re-poses (a failure
     there goes to ``fig.status``).  Returns the ``s`` in use.
     """
-    _, _, low, limiting = scale_bounds(fig)
+    baked = keys.baked_number(fig, fig.id_data.frame_current) is not None      # its s_min: the series' lengths
+    _, _, low, limiting = scale_bounds(fig, keys.solved_model(fig, model_of(fig)) if baked else None)
     figure.set_bounds(fig, low, limiting)
     value = low if s is None else s
     fig.status = "" if value >= low else f"s cannot go below s_min = {low:.4g} (set by segment '{limiting}')"

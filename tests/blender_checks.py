@@ -223,6 +223,7 @@ def check_series(r: dict) -> None:
     assert edit["overrides"] == [[10, "near"], [10, "s"]] and edit["hint"].startswith("keyed again at once")
     assert edit["frame_31_px"] < 0.5, edit                # another frame: still on its markers
     assert ui["s_back_overrides"] == [[10, "near"]]
+    assert ui["reset_on_baked"][0] == ["FINISHED"] and ui["reset_override_ok"]   # and the rebake below works
     assert ui["sign_jumps_after_edits"] == 0
     assert ui["override_flag_frames"] == [11]            # the flag stays on the frame flipped
     smooth = ui["smooth_edit"]                           # smoothing 2 frames: 3 sigma either side

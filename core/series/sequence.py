@@ -99,6 +99,11 @@ def _frame_label(frames: np.ndarray, f: int) -> int:
     return int(frames[f])
 
 
+#: An ``s`` override this close below a frame's ``s_min`` is that ``s_min`` (a float32 property's
+#: rounding of it: Blender keeps float properties in 32 bits, about 6e-8 relative).
+OVERRIDE_ROUNDING = 1e-6
+
+
 def scales(model: Model, plane: np.ndarray, frames: np.ndarray, policy: Any = "min",
            window: int = 9, overrides: Mapping[int, float] | None = None,
            ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -151,7 +156,10 @@ def _policy(model: Model, low: np.ndarray, limiting: np.ndarray, frames: np.ndar
         for number, value in overrides.items():
             if int(number) not in index:
                 raise InputError(f"s override for frame {number}: the series has no such frame")
-            s[index[int(number)]] = solver.as_scale(value, 1)[0]
+            f = index[int(number)]
+            s[f] = solver.as_scale(value, 1)[0]
+            if low[f] * (1 - OVERRIDE_ROUNDING) <= s[f] < low[f]:
+                s[f] = low[f]       # s_min as a UI field holds it (float32): s_min, not below it
     below = s < low * (1 - solver.ROUNDING)
     if below.any():
         f = int(np.flatnonzero(below)[0])

@@ -628,6 +628,11 @@ ui["s_edit"]["photo_kept_after_scrub"] = tuple(photo.scale) == photo_scale
 scene.frame_set(11)
 fig.s = s_before                                   # back to the series' own s: that override goes
 ui["s_back_overrides"] = sorted((o.number, o.kind) for o in fig.overrides)
+# Reset to s_min on a baked frame (s_min of the preset's lengths, the series solved with the
+# subject's): an override the next bake can honour, never one below that frame's s_min
+ui["reset_on_baked"] = run(bpy.ops.photo_pose.reset_scale)
+s_over = [o.value for o in fig.overrides if o.kind == "s"]
+ui["reset_override_ok"] = all(v >= fig["series_s_min"][10] * (1 - 1e-6) for v in s_over)
 ui["sign_jumps_after_edits"] = sign_jumps()
 ui["rebake"] = run(bpy.ops.photo_pose.bake_series)
 solved = np.array(fig["series_near"]).reshape(-1, len(model.tree))

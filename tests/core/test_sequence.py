@@ -112,6 +112,22 @@ def test_overrides_are_kept_and_flagged():
     assert any(f.frame == 5 and f.kind == "override" and "left_forearm" in f.detail for f in result.flags)
 
 
+@SOME
+@given(seed=st.integers(0, 2**32 - 1), frame=st.integers(0, 7))
+def test_an_s_override_at_s_min_as_a_float32_field_holds_it_is_s_min(seed, frame):
+    """A frame's s_min read back from Blender's float32 property (a little below it) is that
+    s_min, not a refusal; an override clearly below s_min is still refused, naming the frame."""
+    _, pixels = walking(8, noise=0.5, seed=seed % 1000)
+    free = series.reconstruct_series(HUMAN, pixels)
+    low = float(free.s_min[frame])
+    rounded = float(np.nextafter(np.float32(low), np.float32(0)))        # float32, just below
+    assert rounded < low
+    result = series.reconstruct_series(HUMAN, pixels, s_overrides={frame: rounded})
+    assert result.s[frame] == low
+    with pytest.raises(PhotoPoseError, match=f"frame {frame}: s = .* is below s_min"):
+        series.reconstruct_series(HUMAN, pixels, s_overrides={frame: low * (1 - 1e-4)})
+
+
 def test_hidden_joints_are_inferred_and_flagged_unreachable_frames_are_skipped():
     _, pixels = walking(6, noise=0.0)
     pixels[2, HUMAN.observed.index("left_elbow")] = np.nan
