@@ -6,7 +6,8 @@ The keypoints are the bundled walk (samples/walk, 48 frames) repeated to the fra
 count.  It times the series solve (near ends jointly over the frames), the bone
 solve and the bulk F-Curve write, end to end, and the per-frame
 ``keyframe_insert`` approach on 1,000 frames beside the bulk write of the same
-frames.  Prints; asserts nothing.
+frames, and a hand edit on a baked series (a figure with a photo: a flip keyed again at once,
+without and with smoothing).  Prints; asserts nothing.
 """
 
 from __future__ import annotations
@@ -26,6 +27,7 @@ from bench import harness  # noqa: E402
 parser = argparse.ArgumentParser(description=__doc__.split("\n")[0])
 parser.add_argument("--frames", type=int, default=10_000)
 parser.add_argument("--insert-frames", type=int, default=1_000)
+parser.add_argument("--edit-frames", type=int, default=1_440, help="frames of the baked series a flip edits")
 args = parser.parse_args(harness.args())
 
 work = tempfile.mkdtemp(prefix="photo-pose-bench-")
@@ -98,4 +100,24 @@ fast_rig = rig_io.create_rig(bpy.context, model, 1.75, "BulkRig")
 t_bulk, _ = timed(lambda: bake.bake(fast_rig, model, frames[:n], world[:n]))
 print(f"{n} frames: keyframe_insert per frame {t_insert:.3f} s, bulk bake {t_bulk:.3f} s "
       f"(ratio {t_insert / t_bulk:.0f}x)")
+
+# A hand edit on a baked series (#14): a figure's photo, its series baked, then a flip on one frame
+# keyed again at once -- the repose, the override, the re-key of that frame (and with smoothing 2,
+# of the 13 frames it blends into) and the keys shown.
+edit = min(args.edit_frames, args.frames)
+photo_path = harness.make_photo(os.path.join(work, "walk.png"), 480, 480)
+bpy.ops.photo_pose.add_photo(filepath=photo_path)
+fig = bpy.context.scene.photo_pose.figures[0]
+loaded = keypoints.KeypointSeries(model, numbers[:edit], pixels[:edit], np.ones(pixels[:edit].shape[:2]),
+                                  (480, 480), tuple("bench" for _ in range(edit)), "openpose", ())
+harness.submodule("bridge.series").install(bpy.context, fig, fig.photo, model, loaded, 1, 1)
+fig.series_lengths = "PRESET"
+flip_at = edit // 2
+for smooth in (0.0, 2.0):
+    fig.smooth = smooth
+    t_bake_fig, _ = timed(lambda: bpy.ops.photo_pose.bake_series())
+    bpy.context.scene.frame_set(flip_at)
+    t_edit, _ = timed(lambda: bpy.ops.photo_pose.flip_near_end(segment="left_forearm"))
+    print(f"hand edit on a baked {edit}-frame series (smoothing {smooth:g}): Solve & Bake {t_bake_fig:.3f} s; "
+          f"a flip keyed again at once {t_edit * 1000:.0f} ms ({fig.status})")
 print(f"  command: {os.path.basename(sys.executable)} tools/bench_series.py --frames {args.frames}")

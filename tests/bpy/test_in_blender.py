@@ -214,7 +214,9 @@ def test_series_bench_script_runs():
     python = next((p for p in PYTHONS if "5.0.1" in p), None)
     if python is None:
         pytest.skip("no bpy 5.0.1 venv configured (PHOTOPOSE_BPY_PYTHONS): run the suite with tools/test.sh")
-    out = subprocess.run([python, str(ROOT / "tools" / "bench_series.py"), "--frames", "300", "--insert-frames", "30"],
-                         capture_output=True, text=True, timeout=300, cwd=ROOT)
+    out = subprocess.run([python, str(ROOT / "tools" / "bench_series.py"), "--frames", "300", "--insert-frames", "30",
+                          "--edit-frames", "100"], capture_output=True, text=True, timeout=300, cwd=ROOT)
     assert out.returncode == 0, out.stdout[-2000:] + out.stderr[-2000:]
     assert "end to end:" in out.stdout and "keyframe_insert per frame" in out.stdout and "ratio" in out.stdout
+    assert out.stdout.count("a flip keyed again at once") == 2, out.stdout[-2000:]
+    assert "(keyed again at once: scene frames 4" in out.stdout       # smoothing 2: frames 44-56 of 100
