@@ -206,7 +206,7 @@ MUTANTS: tuple[Mutant, ...] = (
     Mutant("posing/bake-keys-not-continuous", "posing",
            "the series bake keys the solver's raw quaternions (w >= 0): a bone turning past 180 degrees "
            "swings back the long way",
-           "bridge/bake.py",
+           "bridge/keys.py",
            "    quats = posing.continuous(quats)\n",
            "",
            (BPY_SERIES,)),
