@@ -244,7 +244,8 @@ def solved_model(fig: Any, model: Model) -> Model:
 
 def edit_frame(fig: Any, number: int, result: Any) -> str:
     """A hand edit on keypoint frame ``number`` of a baked series, ``result`` its reconstruction
-    now (the figure's near ends and ``s``): keep what differs from the series' own choice as an
+    now (from the figure's near ends and ``s``): keep what the user set that differs from the
+    series' own choice as an
     override (and forget overrides that equal it), key that frame again -- and its neighbours the
     series' smoothing blends it into -- and show the keys.  Returns what the status line says."""
     model = result.model
@@ -252,9 +253,11 @@ def edit_frame(fig: Any, number: int, result: Any) -> str:
     k = int(np.searchsorted(solved, number))
     count = len(model.tree)
     own_near = np.array(fig[figure.SOLVED_NEAR][k * count:(k + 1) * count], dtype=bool)
+    # the near ends the user set (the solve may settle a hidden joint's segments otherwise)
+    near = figure.near_flags(fig, model)
     for j, seg in enumerate(model.tree):
-        if bool(result.near[0, j]) != bool(own_near[j]):
-            figure.set_override(fig, number, "near", seg.name, float(result.near[0, j]))
+        if bool(near[j]) != bool(own_near[j]):
+            figure.set_override(fig, number, "near", seg.name, float(near[j]))
         else:
             figure.clear_override(fig, number, "near", seg.name)
     # the s the user set (a flip that needs a larger s is not an s set by hand: the bake raises

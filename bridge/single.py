@@ -31,10 +31,12 @@ DEPTH_IN_HEIGHTS = 1.0
 
 
 def read_pixels(photo: bpy.types.Object, model: Model) -> np.ndarray:
-    """Marker positions as photo pixels ``(n_observed, 2)``, NaN where a joint has no marker."""
+    """Marker positions as photo pixels ``(n_observed, 2)``, NaN where a joint has no marker or
+    its marker is hidden (a series frame where the joint was not found: inferred, not the spot
+    of the frame before)."""
     out = np.full((len(model.observed), 2), np.nan)
     for joint, marker in photo_io.markers(photo).items():
-        if joint in model.observed:
+        if joint in model.observed and not marker.hide_viewport:
             out[model.observed.index(joint)] = photo_io.local_to_pixel(photo, marker.location)
     check_on_photo(photo, model, out, "marker")
     return out
@@ -296,7 +298,8 @@ def ghost_key(fig: Any) -> tuple:
     """Everything :func:`ghost_lines` reads, as a value to compare: the viewport redraws often and
     the ghost changes only with these (through a lens each one costs two pinhole solves)."""
     photo = fig.photo
-    markers = tuple(sorted((joint, tuple(m.location)) for joint, m in photo_io.markers(photo).items())) if photo else ()
+    markers = tuple(sorted((joint, tuple(m.location), m.hide_viewport)
+                           for joint, m in photo_io.markers(photo).items())) if photo else ()
     return (fig.as_pointer(), fig.s, fig.segment_index, fig.model, fig.custom_model, fig.height,
             tuple((item.near_b, item.length) for item in fig.segments), fig.lens_mode, fig.lens_35mm, fig.lens_mm,
             fig.sensor_mm, tuple(figure.photo_lens(fig).items()), markers,

@@ -115,6 +115,7 @@ class PHOTOPOSE_OT_import_tracks(bpy.types.Operator):
         series.store(fig, loaded, start, 1)   # clip frames are scene frames
         fig.flags.clear()
         figure.sync_segments(fig)
+        context.scene.frame_current = start   # its first tracked frame shown, as a keypoint import does
         series.place_markers(context, fig, model)
         single.set_scale(fig)
         for warning in loaded.warnings[:3]:

@@ -238,7 +238,7 @@ def check_series(r: dict) -> None:
     # the photos' EXIF lens: a perspective camera, and the baked rig on the keypoints through it
     assert ui["lens"].startswith("26 mm (35 mm equiv.), from the photo's EXIF") and ui["camera_type"] == "PERSP"
     assert ui["baked_through_lens_px"] < 0.5, ui["baked_through_lens_px"]
-    assert ui["hidden_marker_hidden"] and ui["shown_again"]
+    assert ui["hidden_marker_hidden"] and ui["shown_again"] and ui["hidden_marker_inferred"]
     assert ui["rig_keys"] == [48] and ui["rebake_keys"] == [48] and ui["flags"] >= 1
     assert ui["overrides"] == [[10, "near", ui["flipped_segment"], ui["overrides"][0][3]]]
     assert ui["override_kept"]

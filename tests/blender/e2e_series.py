@@ -497,6 +497,8 @@ ui["photos"] = len(fig.photos)
 ui["photo_at_11"] = os.path.basename(photo.data.filepath)
 scene.frame_set(21)   # keypoint frame 20: the left elbow was not detected
 ui["hidden_marker_hidden"] = markers["left_elbow"].hide_viewport
+# posed on that frame, the elbow is inferred, not read from its hidden marker's last spot
+ui["hidden_marker_inferred"] = "left_elbow" in submodule("bridge.single").solve(fig).frame(0)["inferred"]
 scene.frame_set(11)
 ui["shown_again"] = not markers["left_elbow"].hide_viewport
 ui["bake"] = run(bpy.ops.photo_pose.bake_series)
