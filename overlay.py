@@ -137,26 +137,6 @@ def joint_drawing(fig) -> dict:
     return {"lines": [item for item in lines if item[2]], "labels": labels}
 
 
-def _joint_overlay(scene) -> dict | None:
-    fig = figure.active_or_none(scene)
-    if fig is None:
-        return None
-    try:
-        key = single.ghost_key(fig) + (tuple(m.hide_viewport for m in _marker_objects(fig)),)
-        if key != _joints[0]:
-            _joints[:] = [None, None]
-            _joints[:] = [key, joint_drawing(fig)]
-    except PhotoPoseError:
-        return None
-    return _joints[1]
-
-
-def _marker_objects(fig) -> list:
-    from .bridge import photo as photo_io
-
-    return list(photo_io.markers(fig.photo).values()) if fig.photo is not None else []
-
-
 def _ui_scale() -> float:
     return bpy.context.preferences.system.ui_scale
 
@@ -264,21 +244,36 @@ def _draw_tris(colour, tris) -> None:
     gpu.state.blend_set("NONE")
 
 
-def _flip(scene) -> single.FlipView | None:
-    """The active figure's :class:`single.FlipView` and ghost lines, cached by ``single.ghost_key``
-    (None when there is nothing to draw or it cannot be solved: the panel says why)."""
+def _cached(scene, joints: bool, flip: bool) -> tuple[dict | None, single.FlipView | None]:
+    """The active figure's joint overlay (``joints``) and :class:`single.FlipView` with its ghost
+    lines (``flip``), each cached by one ``single.ghost_key`` a draw: the viewport redraws often
+    and both change only with it.  None for what cannot be drawn or solved (the panel says why)."""
     fig = figure.active_or_none(scene)
     if fig is None:
-        return None
+        return None, None
     try:
         key = single.ghost_key(fig)
-        if key != _last[0]:
-            _last[:] = [None, None, []]
-            view = single.flip_view(fig)
-            _last[:] = [key, view, single.ghost_lines(fig, view) if view is not None else []]
     except PhotoPoseError:
-        return None
-    return _last[1]
+        return None, None
+    drawing = view = None
+    if joints:
+        try:
+            if key != _joints[0]:
+                _joints[:] = [None, None]
+                _joints[:] = [key, joint_drawing(fig)]
+            drawing = _joints[1]
+        except PhotoPoseError:
+            pass
+    if flip:
+        try:
+            if key != _last[0]:
+                _last[:] = [None, None, []]
+                found = single.flip_view(fig)
+                _last[:] = [key, found, single.ghost_lines(fig, found) if found is not None else []]
+            view = _last[1]
+        except PhotoPoseError:
+            pass
+    return drawing, view
 
 
 def _draw_view() -> None:
@@ -292,20 +287,18 @@ def _draw_view() -> None:
     if fig is not None:
         for colour, lines in box_lines(fig):
             _draw_lines(colour, lines, 2.0, viewport)
-    if settings.show_joints:
-        drawing = _joint_overlay(scene)
-        for colour, width, lines in (drawing or {}).get("lines", ()):
-            _draw_lines(colour, lines, width, viewport)
-    if settings.show_ghost and _flip(scene) is not None and _last[2]:
+    drawing, view = _cached(scene, settings.show_joints, settings.show_ghost)
+    for colour, width, lines in (drawing or {}).get("lines", ()):
+        _draw_lines(colour, lines, width, viewport)
+    if view is not None and _last[2]:
         _draw_lines(GHOST_COLOR, _last[2], 3.0, viewport)
 
 
-def _draw_names() -> None:
+def _draw_names(drawing: dict | None) -> None:
     """The joints' names beside their markers (region pixels)."""
     import blf
     from bpy_extras import view3d_utils
 
-    drawing = _joint_overlay(bpy.context.scene)
     if not drawing or not drawing["labels"]:
         return
     region, view = bpy.context.region, bpy.context.region_data
@@ -328,17 +321,13 @@ def _draw_pixels() -> None:
     settings = getattr(bpy.context.scene, "photo_pose", None)
     if settings is None:
         return
-    if settings.show_joints and settings.show_names:
-        _draw_names()
-    if settings.show_inset:
-        _draw_inset()
+    drawing, view = _cached(bpy.context.scene, settings.show_joints and settings.show_names, settings.show_inset)
+    _draw_names(drawing)
+    if view is not None:
+        _draw_inset(view)
 
 
-def _draw_inset() -> None:
-    scene = bpy.context.scene
-    view = _flip(scene)
-    if view is None:
-        return
+def _draw_inset(view: single.FlipView) -> None:
     import blf
 
     area, region = bpy.context.area, bpy.context.region
