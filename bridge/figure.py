@@ -149,43 +149,44 @@ def photo_lens_note(fig: Any) -> str:
     return str(fig.get(PHOTO_LENS_NOTE, ""))
 
 
+def _floats(fig: Any, key: str, count: int) -> tuple[float, ...] | None:
+    """The figure's ``count`` floats kept under ``key``, or None (absent or another length)."""
+    found = fig.get(key)
+    return tuple(float(v) for v in found) if found is not None and len(found) == count else None
+
+
+def _set_floats(fig: Any, key: str, values: tuple[float, ...] | None) -> None:
+    if values is None:
+        fig.pop(key, None)
+    else:
+        fig[key] = [float(v) for v in values]
+
+
 def detect_box(fig: Any) -> tuple[float, float, float, float] | None:
     """The box the user drew around the person to detect (pixels), or None."""
-    found = fig.get(DETECT_BOX)
-    return tuple(float(v) for v in found) if found is not None and len(found) == 4 else None
+    return _floats(fig, DETECT_BOX, 4)
 
 
 def set_detect_box(fig: Any, box: tuple[float, float, float, float] | None) -> None:
-    if box is None:
-        fig.pop(DETECT_BOX, None)
-    else:
-        fig[DETECT_BOX] = [float(v) for v in box]
+    _set_floats(fig, DETECT_BOX, box)
 
 
 def ruler(fig: Any) -> tuple[float, float, float, float] | None:
     """The height ruler being drawn on the photo ``(u0, v0, u1, v1)`` pixels, or None."""
-    found = fig.get(RULER)
-    return tuple(float(v) for v in found) if found is not None and len(found) == 4 else None
+    return _floats(fig, RULER, 4)
 
 
 def set_ruler(fig: Any, line: tuple[float, float, float, float] | None) -> None:
-    if line is None:
-        fig.pop(RULER, None)
-    else:
-        fig[RULER] = [float(v) for v in line]
+    _set_floats(fig, RULER, line)
 
 
 def person_box(fig: Any) -> tuple[float, ...] | None:
     """The last detected person's box and score ``(x0, y0, x1, y1, score)``, or None."""
-    found = fig.get(PERSON_BOX)
-    return tuple(float(v) for v in found) if found is not None and len(found) == 5 else None
+    return _floats(fig, PERSON_BOX, 5)
 
 
 def set_person_box(fig: Any, box: tuple[float, ...] | None) -> None:
-    if box is None:
-        fig.pop(PERSON_BOX, None)
-    else:
-        fig[PERSON_BOX] = [float(v) for v in box]
+    _set_floats(fig, PERSON_BOX, box)
 
 
 def markers_seen(fig: Any) -> dict[str, list[float]]:
