@@ -301,5 +301,6 @@ def rekey(fig: Any, k: int, result: Any) -> tuple[int, int]:
     rig = fig.rig
     run(bake_steps(rig, model, frames[lo:hi + 1], after[lo:hi + 1], 0.0, bonemap_io.map_of(fig, model),
                    0.0 if stage["ground"] else None, keep_signs=True))
-    fig[figure.SOLVED_WORLD] = world.ravel().tolist()
+    size = here.size                     # only the edited frame's targets changed: write that row
+    fig[figure.SOLVED_WORLD][k * size:(k + 1) * size] = world[k].ravel().tolist()
     return int(frames[lo]), int(frames[hi])
