@@ -12,7 +12,7 @@ from ..bridge import photo as photo_io
 from ..core.detect import blazepose, keypoints as detected, tracking
 from ..core.errors import InputError, PhotoPoseError
 from .common import TimedSteps, figure_ready, reports_errors
-from .place import pixel_under_mouse
+from .place import end_photo_tool, pixel_under_mouse, start_photo_tool
 
 def _box(fig, use_box: bool):
     return figure.detect_box(fig) if use_box else None
@@ -151,24 +151,18 @@ class PHOTOPOSE_OT_pick_person(bpy.types.Operator):
         return {"FINISHED"}
 
     def invoke(self, context, event):
-        if self.clear or context.area is None or context.area.type != "VIEW_3D":
+        if self.clear:
             return self.execute(context)
-        try:
-            self._fig = figure.active(context.scene)
-            self._photo = figure.photo_of(self._fig)
-        except PhotoPoseError as exc:
-            self.report({"ERROR"}, str(exc))
-            return {"CANCELLED"}
-        self._old, self._start = figure.detect_box(self._fig), None
-        context.area.header_text_set("Pick Person: drag a box around the person — Esc/right-click: cancel")
-        context.window_manager.modal_handler_add(self)
-        return {"RUNNING_MODAL"}
+        self._start = None
+        started = start_photo_tool(self, context, "Pick Person: drag a box around the person — Esc/right-click: cancel")
+        if started == {"RUNNING_MODAL"}:
+            self._old = figure.detect_box(self._fig)
+        return started
 
     def modal(self, context, event):
         if event.type in {"ESC", "RIGHTMOUSE"}:
             figure.set_detect_box(self._fig, self._old)
-            context.area.header_text_set(None)
-            context.area.tag_redraw()
+            end_photo_tool(context)
             return {"CANCELLED"}
         if event.type not in {"LEFTMOUSE", "MOUSEMOVE"}:
             return {"PASS_THROUGH"}

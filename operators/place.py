@@ -8,6 +8,7 @@ from mathutils import Vector, geometry
 
 from ..bridge import figure, single
 from ..bridge import photo as photo_io
+from ..core.errors import PhotoPoseError
 from .common import figure_ready, reports_errors
 
 
@@ -119,6 +120,31 @@ def pixel_under_mouse(context, photo, event):
     u, v = photo_io.local_to_pixel(photo, matrix.inverted() @ hit)
     width, height = photo_io.image_size(photo)
     return (u, v) if 0 <= u <= width and 0 <= v <= height else None
+
+
+def start_photo_tool(op, context, header: str, frame: bool = False) -> set[str]:
+    """Start a modal tool that clicks on the active figure's photo (Pick Person, Measure Height):
+    ``op._fig`` and ``op._photo`` set, the header says what to do, ``frame`` turns the view to the
+    photo's camera.  Outside a 3D viewport ``op.execute`` runs instead; no photo: an error."""
+    if context.area is None or context.area.type != "VIEW_3D":
+        return op.execute(context)
+    try:
+        op._fig = figure.active(context.scene)
+        op._photo = figure.photo_of(op._fig)
+    except PhotoPoseError as exc:
+        op.report({"ERROR"}, str(exc))
+        return {"CANCELLED"}
+    if frame:
+        photo_io.look_through_camera(context, op._fig.camera)
+    context.area.header_text_set(header)
+    context.window_manager.modal_handler_add(op)
+    return {"RUNNING_MODAL"}
+
+
+def end_photo_tool(context) -> None:
+    """The tool's header gone and its drawing redrawn."""
+    context.area.header_text_set(None)
+    context.area.tag_redraw()
 
 
 class PHOTOPOSE_OT_place_joints(bpy.types.Operator):

@@ -10,11 +10,10 @@ from bpy.props import FloatProperty, FloatVectorProperty, IntProperty, StringPro
 
 from ..bridge import figure, series, single
 from ..bridge import bonemap as bonemap_io
-from ..bridge import photo as photo_io
 from ..bridge import rig as rig_io
-from ..core.errors import InputError, PhotoPoseError
+from ..core.errors import InputError
 from .common import NeedsFigure, figure_ready, figure_with, reports_errors
-from .place import pixel_under_mouse
+from .place import end_photo_tool, pixel_under_mouse, start_photo_tool
 
 
 class PHOTOPOSE_OT_auto_near_ends(NeedsFigure, bpy.types.Operator):
@@ -164,23 +163,14 @@ class PHOTOPOSE_OT_measure_height(bpy.types.Operator):
         if context.area is None or context.area.type != "VIEW_3D":
             self.report({"ERROR"}, "Measure Height works in a 3D Viewport, on the photo")
             return {"CANCELLED"}
-        try:
-            self._fig = figure.active(context.scene)
-            self._photo = figure.photo_of(self._fig)
-        except PhotoPoseError as exc:
-            self.report({"ERROR"}, str(exc))
-            return {"CANCELLED"}
         self._start = None
-        photo_io.look_through_camera(context, self._fig.camera)
-        context.area.header_text_set("Measure Height: click the top of the head — Esc/right-click: cancel")
-        context.window_manager.modal_handler_add(self)
-        return {"RUNNING_MODAL"}
+        return start_photo_tool(self, context, "Measure Height: click the top of the head — Esc/right-click: cancel",
+                                frame=True)
 
     def modal(self, context, event):
         if event.type in {"ESC", "RIGHTMOUSE"}:
             figure.set_ruler(self._fig, None)
-            context.area.header_text_set(None)
-            context.area.tag_redraw()
+            end_photo_tool(context)
             return {"CANCELLED"}
         if event.type not in {"LEFTMOUSE", "MOUSEMOVE"}:
             return {"PASS_THROUGH"}
