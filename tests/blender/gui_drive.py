@@ -58,6 +58,24 @@ ask({"cmd": "record", "step": "placed", "operator": "photo_pose.place_joints"})
 screenshot("2-joints-placed.png")
 
 
+def select_by_click(step, point, name, what):
+    """Click ``point()`` in the 3D view until Blender selected object ``name`` (None: the rig), up
+    to three times, each attempt logged; only that object is selectable meanwhile (the photo
+    fills the view behind it)."""
+    ask(dict({"cmd": "only_rig_selectable"}, **({"name": name} if name else {})))
+    for attempt in range(1, 4):
+        spot = point()
+        xdo("mousemove", *at(spot["x"], spot["y"]))
+        xdo("click", "1")
+        picked = ask({"cmd": "record", "step": step, "operator": "view3d.select", "attempt": attempt})
+        if picked["waited"] and (name or picked["rig"]) in picked["selected"]:
+            break
+        print("%s attempt %d selected %r; again" % (step, attempt, picked["selected"]), flush=True)
+    else:
+        sys.exit("three clicks on %s did not select it" % what)
+    ask({"cmd": "only_rig_selectable", "on": False})
+
+
 def click(want, step, shot, row=None, **wait):
     button = find(want, row)
     xdo("mousemove", *at(button["x"], button["y"]))
@@ -83,18 +101,7 @@ xdo("key", "KP_3")
 side = ask({"cmd": "view", "perspective": "ORTHO"})
 if side["perspective"] != "ORTHO":
     sys.exit("Numpad 3 did not turn the view to the side: %r" % side)
-ask({"cmd": "only_rig_selectable"})
-for attempt in range(1, 4):
-    spine = ask({"cmd": "rig_point"})
-    xdo("mousemove", *at(spine["x"], spine["y"]))
-    xdo("click", "1")
-    picked = ask({"cmd": "record", "step": "select_rig", "operator": "view3d.select", "attempt": attempt})
-    if picked["waited"] and picked["rig"] in picked["selected"]:
-        break
-    print("select_rig attempt %d selected %r; again" % (attempt, picked["selected"]), flush=True)
-else:
-    sys.exit("three clicks on the rig did not select it")
-ask({"cmd": "only_rig_selectable", "on": False})
+select_by_click("select_rig", lambda: ask({"cmd": "rig_point"}), None, "the rig")
 xdo("key", "KP_Decimal")
 ask({"cmd": "view", "moved_from": side["location"]})      # framed on the rig
 ask({"cmd": "record", "step": "side"})
@@ -154,17 +161,7 @@ ask({"cmd": "record", "step": "inset", "inset_px": changed(inset), "outside_px":
 # 8. A marker moved with G (only that marker selectable while it is clicked, as the rig in 4.):
 #    the rig is posed again live, onto the marker's new place.
 spot = ask({"cmd": "marker_point", "joint": "left_hand"})
-ask({"cmd": "only_rig_selectable", "name": spot["name"]})
-for attempt in range(1, 4):
-    xdo("mousemove", *at(spot["x"], spot["y"]))
-    xdo("click", "1")
-    picked = ask({"cmd": "record", "step": "select_marker", "operator": "view3d.select", "attempt": attempt})
-    if picked["waited"] and spot["name"] in picked["selected"]:
-        break
-    print("select_marker attempt %d selected %r; again" % (attempt, picked["selected"]), flush=True)
-else:
-    sys.exit("three clicks on the left hand's marker did not select it")
-ask({"cmd": "only_rig_selectable", "on": False})
+select_by_click("select_marker", lambda: spot, spot["name"], "the left hand's marker")
 ask({"cmd": "record", "step": "before_move"})
 xdo("key", "g")
 for _ in range(6):
