@@ -34,8 +34,7 @@ def _activate(x: Tensor, code: int) -> Tensor:
     if code == 1:
         return np.maximum(x, 0.0, out=x)
     if code == 3:
-        np.maximum(x, 0.0, out=x)
-        return np.minimum(x, 6.0, out=x)
+        return np.clip(x, 0.0, 6.0, out=x)
     raise NetworkError(f"fused activation {code} is not supported")
 
 
@@ -157,13 +156,17 @@ class Graph:
     outputs: dict[str, int]
     steps: tuple[Step, ...]
     sha256: str
+    #: per step, the tensors no later step reads (dropped then: less memory held, less to allocate)
+    release: tuple[tuple[int, ...], ...] = ()
 
     def __call__(self, image: Tensor) -> dict[str, Tensor]:
         if tuple(image.shape) != self.input_shape:
             raise NetworkError(f"{self.name}: input shape {tuple(image.shape)}, expected {self.input_shape}")
         values: dict[int, Tensor] = {self.input_id: np.ascontiguousarray(image[0], dtype=np.float32)}
-        for step in self.steps:
+        for step, dead in zip(self.steps, self.release or ((),) * len(self.steps)):
             step(values)
+            for index in dead:
+                values.pop(index, None)
         return {name: values[index] for name, index in self.outputs.items()}
 
 
@@ -208,6 +211,19 @@ def _step(op: dict, constants: dict[int, Tensor], name: str) -> Step:
     raise NetworkError(f"{name}: operator {kind} is not supported")
 
 
+def _release(ops: list[dict], keep: set[int]) -> tuple[tuple[int, ...], ...]:
+    """For each operator, the tensors it is the last to read (the graph's outputs are kept)."""
+    last: dict[int, int] = {}
+    for k, op in enumerate(ops):
+        for index in op["in"]:
+            last[index] = k
+    dead: list[list[int]] = [[] for _ in ops]
+    for index, k in last.items():
+        if index not in keep:
+            dead[k].append(index)
+    return tuple(tuple(d) for d in dead)
+
+
 def load_graph(archive: "np.lib.npyio.NpzFile", name: str) -> Graph:
     """Network ``name`` ("detector" or "landmarks") of an opened ``blazepose.npz``."""
     try:
@@ -216,7 +232,8 @@ def load_graph(archive: "np.lib.npyio.NpzFile", name: str) -> Graph:
         constants = {int(key[len(prefix):]): archive[key].astype(np.float32)
                      for key in archive.files if key.startswith(prefix)}
         steps = tuple(_step(op, constants, name) for op in spec["ops"])
-        return Graph(name, int(spec["input"]), tuple(spec["input_shape"]),
-                     {k: int(v) for k, v in spec["outputs"].items()}, steps, spec["sha256"])
+        outputs = {k: int(v) for k, v in spec["outputs"].items()}
+        return Graph(name, int(spec["input"]), tuple(spec["input_shape"]), outputs, steps, spec["sha256"],
+                     _release(spec["ops"], set(outputs.values())))
     except (KeyError, ValueError, TypeError) as error:
         raise NetworkError(f"the {name} network in the detector's data file is damaged ({error})") from None

@@ -274,6 +274,22 @@ def test_networks_load_and_their_outputs_fit_the_anchors():
         nets.detector(np.zeros((1, 100, 100, 3), np.float32))
 
 
+def test_each_tensor_is_released_after_its_last_reader_and_outputs_never():
+    ops = [{"in": [0, 90], "out": [1]}, {"in": [1], "out": [2]}, {"in": [1, 2], "out": [3]},
+           {"in": [3], "out": [4]}]
+    assert network._release(ops, keep={2, 4}) == ((0, 90), (), (1,), (3,))
+    for graph in (blazepose.networks().detector, blazepose.networks().landmarks):
+        dropped = [i for dead in graph.release for i in dead]
+        assert len(graph.release) == len(graph.steps) and len(dropped) == len(set(dropped)) > 50
+        assert not set(dropped) & set(graph.outputs.values())
+        # releasing changes no output: the same input through the graph without releasing
+        full = network.Graph(graph.name, graph.input_id, graph.input_shape, graph.outputs, graph.steps,
+                             graph.sha256)
+        x = np.random.default_rng(7).random(graph.input_shape, dtype=np.float32)
+        got, want = graph(x), full(x)
+        for name in want:
+            np.testing.assert_array_equal(got[name], want[name])
+
 def test_a_missing_or_damaged_data_file_is_a_network_error(tmp_path):
     missing = tmp_path / "none.npz"
     with pytest.raises(network.NetworkError, match="missing") as info:
