@@ -234,7 +234,7 @@ MUTANTS: tuple[Mutant, ...] = (
            also=(("\"right_forearm\": [\n      \"RightForeArm\"", "\"right_forearm\": [\n      \"LeftForeArm\""),)),
     Mutant("bonemaps/duplicate-bone-accepted", "bone maps",
            "a bone-map preset giving one bone to two parts loads without a word; one part's pose is lost",
-           "core/rigging/bonemap.py",
+           "core/rigging/mapdata.py",
            "                if bone in used:\n"
            "                    raise InputError(f\"{source}: bone '{bone}' is mapped to both '{used[bone]}' "
            "and '{part}'\")\n",
