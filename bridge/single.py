@@ -1,146 +1,31 @@
 # SPDX-License-Identifier: GPL-3.0-or-later
 """Posing from one photo: markers -> the core's reconstruction -> the photo's size, the camera and
-the rig's pose; ``s`` and its bounds, ranked near ends, constraints, the flip ghost, lengths."""
+the rig's pose; ``s`` and its bounds, constraints, lengths, a switched model.
+
+Reading the markers and solving live in :mod:`bridge.reconstruction`, the near-end choices and the
+flip ghost in :mod:`bridge.choices`; both are re-exported here, so ``single.<name>`` keeps working."""
 
 from __future__ import annotations
 
-from dataclasses import dataclass
 from typing import Any
 
-import bpy
 import numpy as np
-from mathutils import Vector
 
 from ..core.errors import InputError, PhotoPoseError
 from ..core.model import Model
-from ..core.rank import ranking
 from ..core.solve import constraints as core_constraints
-from ..core.solve import occlusion, solver
-from ..core.solve.reconstruct import Reconstruction, reconstruct
+from ..core.solve import solver
+from ..core.solve.reconstruct import Reconstruction
 from ..core.solve.reconstruct import scale_from_height as from_height
 from . import bonemap as bonemap_io
-from . import camera as camera_io
 from . import figure
 from . import keys
 from . import photo as photo_io
 from . import rig as rig_io
 from .figure import base_model, model_of, near_flags, photo_of, sync_segments
-
-#: The rig's root stands this many figure heights in front of the photo.
-DEPTH_IN_HEIGHTS = 1.0
-
-
-def read_pixels(photo: bpy.types.Object, model: Model) -> np.ndarray:
-    """Marker positions as photo pixels ``(n_observed, 2)``, NaN where a joint has no marker or
-    its marker is hidden (a series frame where the joint was not found: inferred, not the spot
-    of the frame before)."""
-    out = np.full((len(model.observed), 2), np.nan)
-    for joint, marker in photo_io.markers(photo).items():
-        if joint in model.observed and not marker.hide_viewport:
-            out[model.observed.index(joint)] = photo_io.local_to_pixel(photo, marker.location)
-    check_on_photo(photo, model, out, "marker")
-    return out
-
-
-def check_on_photo(photo: bpy.types.Object, model: Model, pixels: np.ndarray, what: str) -> None:
-    """Refuse points outside the photo, naming the joint."""
-    width, height = photo_io.image_size(photo)
-    for joint, (u, v) in zip(model.observed, pixels):
-        if u == u and not (-0.5 <= u <= width + 0.5 and -0.5 <= v <= height + 0.5):
-            raise InputError(f"{what} of '{joint}' is off the photo at pixel ({u:.1f}, {v:.1f}); "
-                             f"the photo is {width} x {height} px")
-
-
-def lens(fig: Any) -> tuple[float | None, tuple[float, float] | None]:
-    """``(focal px, principal point)`` of the figure's photo, ``(None, None)`` for orthographic."""
-    focal = camera_io.focal_px(fig)
-    if focal is None:
-        return None, None
-    width, height = photo_io.image_size(photo_of(fig))
-    return focal, (width / 2.0, height / 2.0)
-
-
-def scale_bounds(fig: Any, model: Model | None = None, near: np.ndarray | None = None
-                 ) -> tuple[Model, np.ndarray, float, str]:
-    """Model (default: the figure's), marker pixels, ``s_min`` and the segment setting it.  With a
-    lens, ``s_min`` is the perspective one for ``near`` (default: the figure's near ends; the anchor
-    joint's farthest feasible depth).  (:func:`_solve` passes it on, so the pinhole's scan for it
-    runs once per update.)"""
-    model = model_of(fig) if model is None else model
-    pixels = read_pixels(photo_of(fig), model)
-    plane = solver.image_plane(model, solver.as_points(model, pixels)[:1])
-    low, limiting = solver.s_min(model, plane)
-    low = max(float(low[0]), float(occlusion.reach_s_min(model, plane)[0]))
-    focal, principal = lens(fig)
-    if focal is not None:
-        near = near_flags(fig, model) if near is None else near
-        found = reconstruct(model, pixels, s="min", near=near, focal=focal, principal=principal,
-                            with_confidence=False)
-        low = float(found.s_min[0])
-    return model, pixels, low, model.tree[int(limiting[0])].name
-
-
-def _solve(fig: Any, with_confidence: bool = False, near: np.ndarray | None = None,
-           model: Model | None = None) -> tuple[Reconstruction, float, str]:
-    model, pixels, low, limiting = scale_bounds(fig, model, near)     # a flip may need a larger s
-    s = max(fig.s, low)
-    focal, principal = lens(fig)
-    near = near_flags(fig, model) if near is None else near
-    result = reconstruct(model, pixels, s=s, near=near, with_confidence=with_confidence,
-                         focal=focal, principal=principal, known_s_min=None if focal is None else [low])
-    return result, low, limiting
-
-
-def solve(fig: Any) -> Reconstruction:
-    """The core's reconstruction of the figure's markers at its ``s`` and near ends."""
-    return _solve(fig)[0]
-
-
-def depth(photo: bpy.types.Object, model: Model, s: float) -> float:
-    """Photo-local depth of the rig's root: :data:`DEPTH_IN_HEIGHTS` figure heights in front."""
-    width, height = photo_io.image_size(photo)
-    return DEPTH_IN_HEIGHTS * s * model.figure_height / max(width, height)
-
-
-def photo_distance(model: Model, s: float, focal: float) -> float:
-    """A perspective photo's distance from its camera, model units: :data:`DEPTH_IN_HEIGHTS`
-    figure heights behind the anchor joint's depth ``focal / s``."""
-    return focal / s + DEPTH_IN_HEIGHTS * model.figure_height
-
-
-def targets(photo: bpy.types.Object, model: Model, result: Reconstruction, f: int = 0) -> dict[str, Any]:
-    """World positions of frame ``f``'s reconstructed joints, each on the ray through its pixel
-    (orthographic, or through the perspective camera when the reconstruction has a focal)."""
-    s = float(result.s[f])
-    if result.focal is None:
-        return rig_io.targets_from_reconstruction(photo, model, result.joints[f], s, depth(photo, model, s))
-    camera = result.joints[f].copy()
-    camera[:, 2] -= result.depth[f]
-    local = photo_io.perspective_local(photo, camera, result.focal, photo_distance(model, s, result.focal))
-    matrix = photo.matrix_basis
-    return {name: matrix @ Vector(local[j]) for j, name in enumerate(model.joints)}
-
-
-def auto_near(fig: Any) -> tuple[np.ndarray, float]:
-    """The most plausible near ends at the current ``s`` (the full ranking's top)."""
-    model, pixels, low, _ = scale_bounds(fig)
-    s = max(fig.s, low)
-    focal, principal = lens(fig)
-    result = reconstruct(model, pixels, s=s, near="auto", with_confidence=False,   # repose shows it
-                         focal=focal, principal=principal)
-    return result.near[0], float(result.scores[0]) if result.scores is not None else 0.0
-
-
-def ranked(fig: Any, top: int = 10) -> ranking.Ranked:
-    """The ``top`` most plausible near-end choices at the current ``s``.  Hidden joints are
-    inferred first, as Auto Near Ends infers them, and the choices ranked on the completed image."""
-    model, pixels, low, _ = scale_bounds(fig)
-    s = max(fig.s, low)
-    if np.isnan(pixels).any():
-        inferred = reconstruct(model, pixels, s=s, near="auto", with_confidence=False)
-        pixels = solver.reproject(model, inferred.joints[:1], inferred.s[:1])[0]
-    plane = solver.image_plane(model, pixels[None])
-    return ranking.rank(model, plane[0], s, top=top)
+from .choices import FlipView, auto_near, flip_effect, flip_view, ghost_key, ghost_lines, ranked  # noqa: F401 - re-exported
+from .reconstruction import DEPTH_IN_HEIGHTS, check_on_photo, depth, read_pixels, solve  # noqa: F401 - re-exported
+from .reconstruction import _solve, lens, photo_distance, scale_bounds, targets
 
 
 def set_scale(fig: Any, s: float | None = None) -> float:
@@ -292,90 +177,6 @@ def lengths_in_use(fig: Any) -> str:
     text = f"preset table of '{base.name}'"
     return text + (f", {len(edited)} edited ({', '.join(edited[:3])}{', ...' if len(edited) > 3 else ''})"
                    if edited else "")
-
-
-def ghost_key(fig: Any) -> tuple:
-    """Everything :func:`ghost_lines` reads, as a value to compare: the viewport redraws often and
-    the ghost changes only with these (through a lens each one costs two pinhole solves)."""
-    photo = fig.photo
-    markers = tuple(sorted((joint, tuple(m.location), m.hide_viewport)
-                           for joint, m in photo_io.markers(photo).items())) if photo else ()
-    return (fig.as_pointer(), fig.s, fig.segment_index, fig.model, fig.custom_model, fig.height,
-            tuple((item.near_b, item.length) for item in fig.segments), fig.lens_mode, fig.lens_35mm, fig.lens_mm,
-            fig.sensor_mm, tuple(figure.photo_lens(fig).items()), markers,
-            tuple(map(tuple, photo.matrix_world)) if photo is not None else (),
-            fig.rig.name if fig.rig is not None else "")
-
-
-@dataclass(frozen=True)
-class FlipView:
-    """The pose now and the pose the selected segment's flip would give (frame 0 of each), for
-    the viewport's ghost and its side-view inset."""
-
-    now: Reconstruction
-    alt: Reconstruction
-    segment: int                 # the selected segment, index into model.tree
-    moved: np.ndarray            # (J,) joints the flip moves (the flipped limb and what hangs from it)
-
-    def side(self) -> tuple[np.ndarray, np.ndarray]:
-        """Both poses seen from the side, ``(J, 2)`` each: ``(depth away from the camera, height)``
-        in model units (camera frame: ``-z``, ``y``; the camera looks from negative depth)."""
-        return tuple(np.stack([-r.joints[0, :, 2], r.joints[0, :, 1]], axis=-1) for r in (self.now, self.alt))
-
-    def depth_change(self) -> float:
-        """How far the flip moves the selected segment's far end in depth, over its length."""
-        model = self.now.model
-        seg = model.tree[self.segment]
-        a, b = model.joint_index(seg.a), model.joint_index(seg.b)
-        dz = [float(r.joints[0, b, 2] - r.joints[0, a, 2]) for r in (self.now, self.alt)]
-        return abs(dz[1] - dz[0]) / seg.length
-
-
-def flip_view(fig: Any) -> FlipView | None:
-    """The selected segment's flip as :class:`FlipView`; None without a rig or a selected segment."""
-    if fig.rig is None or not 0 <= fig.segment_index < len(fig.segments):
-        return None
-    model, pixels, low, _ = scale_bounds(fig)
-    s = max(fig.s, low)
-    near = near_flags(fig, model)
-    flipped = near.copy()
-    flipped[fig.segment_index] = ~flipped[fig.segment_index]
-    focal, principal = lens(fig)
-    now = reconstruct(model, pixels, s=s, near=near, with_confidence=False, focal=focal, principal=principal)
-    alt = reconstruct(model, pixels, s=s, near=flipped, with_confidence=False, focal=focal, principal=principal,
-                      clamp=True)
-    moved = np.linalg.norm(alt.joints[0] - now.joints[0], axis=-1) > 1e-9 * model.figure_height
-    return FlipView(now, alt, fig.segment_index, moved)
-
-
-def ghost_lines(fig: Any, view: FlipView | None = None) -> list[tuple[Any, Any]]:
-    """World-space lines of the pose the selected segment's flip would give: only the
-    segments that would move (the flipped limb and what hangs from it)."""
-    view = flip_view(fig) if view is None else view
-    if view is None:
-        return []
-    model = view.alt.model
-    world = targets(photo_of(fig), model, view.alt)
-    return [(world[seg.a], world[seg.b]) for seg in model.segments
-            if view.moved[model.joint_index(seg.a)] or view.moved[model.joint_index(seg.b)]]
-
-
-def flip_effect(result: Reconstruction, k: int) -> str:
-    """What flipping tree segment ``k`` did to the pose ``result`` (frame 0), in words: which end
-    came nearer and by how much -- or why nothing visible changed (a segment lying in the photo
-    plane; an end hidden, so the depth of an inferred joint moved)."""
-    model = result.model
-    seg = model.tree[k]
-    a, b = model.joint_index(seg.a), model.joint_index(seg.b)
-    dz = float(result.joints[0, b, 2] - result.joints[0, a, 2])
-    nearer = seg.b if dz > 0 else seg.a
-    hidden = [name for name, j in ((seg.a, a), (seg.b, b)) if result.inferred[0, j]]
-    if abs(dz) < 0.02 * seg.length:
-        return (f"lies in the photo plane (both ends at one depth): flipping it changes nothing; "
-                "its near end matters only when it is foreshortened")
-    note = f" ({', '.join(h.replace('_', ' ') for h in hidden)} hidden: inferred again)" if hidden else ""
-    return (f"{nearer.replace('_', ' ')} is now the nearer end, {abs(dz) / seg.length:.0%} of the segment's "
-            f"length nearer the camera{note}; the side view in the corner shows it")
 
 
 def model_switched(fig: Any) -> str:
