@@ -16,19 +16,24 @@ by block-coordinate dynamic programming:
 and again until nothing changes (each sweep lowers the total or stops).  The
 scale comes from a per-frame policy; frames whose joints cannot be inferred are
 skipped and reported, never invented.
+
+The scale policies live in :mod:`.scaling`, the result types (:class:`Series`, :class:`Flag`) in
+:mod:`.result`, the perspective series in :mod:`.pinhole`; their public names are re-exported here.
 """
 
 from __future__ import annotations
 
-from dataclasses import dataclass, replace
 from typing import Any, Iterator, Mapping
 
 import numpy as np
 
 from .dynprog import viterbi
+from .pinhole import _perspective
 from .progress import run
+from .result import Flag, Series  # noqa: F401 - re-exported: the series' result types
+from .scaling import OVERRIDE_ROUNDING, SCALE_POLICIES, scales  # noqa: F401 - re-exported: scale policies
 from .swaps import fix_swaps
-from ..errors import InferenceError, InputError, ScaleError
+from ..errors import InferenceError, InputError
 from ..model import Model
 from ..rank.prior import CONTINUITY_WEIGHT
 from ..solve import occlusion, perspective, solver
@@ -36,8 +41,6 @@ from ..rank import learned, ranking
 
 #: What a series does with left/right labels a detector swapped (:mod:`.swaps`).
 SWAP_POLICIES = ("fix", "flag", "off")
-#: Named policies for the per-frame scale ``s``.
-SCALE_POLICIES = ("min", "constant", "smoothed")
 #: A segment whose ``|dz|`` is below this fraction of its length barely changes when flipped.
 FLIP_MATTERS = ranking.MATTERS
 #: The sidebar's "check first" for a frame: a segment that matters chosen with less confidence than
@@ -48,125 +51,6 @@ UNCERTAIN = ranking.UNCERTAIN
 AGAINST_PHOTO = 0.5
 _FORBIDDEN = np.inf
 _CHUNK = 512  # frames per vectorized block
-
-
-@dataclass(frozen=True)
-class Flag:
-    """Something the user should look at on ``frame`` (a frame number)."""
-
-    frame: int
-    kind: str      # "flip", "inferred", "confidence", "uncertain", "swap", "override", "skipped", "camera"
-    detail: str
-
-    def __str__(self) -> str:
-        return f"frame {self.frame}: {self.detail}"
-
-
-@dataclass(frozen=True)
-class Series:
-    """Reconstructed frames (skipped frames are absent; see ``skipped``)."""
-
-    model: Model
-    frames: np.ndarray        # (F,) frame numbers
-    joints: np.ndarray        # (F, J, 3) camera frame, model units, root at z = 0
-    pixels: np.ndarray        # (F, n, 2) the observed pixels, NaN where inferred
-    s: np.ndarray             # (F,)
-    s_min: np.ndarray         # (F,)
-    limiting: np.ndarray      # (F,) tree index of the segment setting s_min
-    near: np.ndarray          # (F, S) True: segment's b joint nearer
-    inferred: np.ndarray      # (F, J)
-    scores: np.ndarray        # (F,) prior penalty of the chosen near ends
-    flags: tuple[Flag, ...]
-    skipped: tuple[Flag, ...]
-    sweeps: int = 0
-    #: (F, S) each frame's own probability that the chosen near end is right (its photo alone)
-    near_confidence: np.ndarray | None = None
-    #: (F, S) near ends worth checking first: uncertain, clearly foreshortened, not set by hand
-    check_first: np.ndarray | None = None
-    #: the pinhole camera's focal length (px) and principal point (px) of a perspective series;
-    #: None: scaled orthography.  Then ``joints`` are the pinhole camera's frame (metric ``x, y``
-    #: about the principal ray) shifted so that the root has ``z = 0``; ``depth`` ``(F,)`` is the
-    #: root's distance from the camera (model units): the camera frame is ``joints - (0, 0, depth)``.
-    focal: float | None = None
-    principal: tuple[float, float] | None = None
-    depth: np.ndarray | None = None
-
-    def flagged_frames(self) -> list[int]:
-        return sorted({f.frame for f in self.flags})
-
-
-def _frame_label(frames: np.ndarray, f: int) -> int:
-    return int(frames[f])
-
-
-#: An ``s`` override this close below a frame's ``s_min`` is that ``s_min`` (a float32 property's
-#: rounding of it: Blender keeps float properties in 32 bits, about 6e-8 relative).
-OVERRIDE_ROUNDING = 1e-6
-
-
-def scales(model: Model, plane: np.ndarray, frames: np.ndarray, policy: Any = "min",
-           window: int = 9, overrides: Mapping[int, float] | None = None,
-           ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """``(s, s_min, limiting)`` per frame under ``policy``.
-
-    * ``"min"``: every frame at its own ``s_min`` (also high enough for hidden
-      middle joints to reach across their gap);
-    * ``"constant"``: one ``s`` for the series, the largest ``s_min`` (a camera
-      and subject that keep their distance);
-    * ``"smoothed"``: a moving maximum of ``s_min`` over ``window`` frames,
-      averaged over the same window, never below a frame's ``s_min``;
-    * ``("height", pixels)``: the constant ``s`` of §3.3 (checked on every frame);
-    * a number: that constant ``s`` (checked).
-
-    ``overrides`` maps frame numbers to a user's ``s`` for that frame.
-    """
-    low, limiting = solver.s_min(model, plane)
-    low = np.maximum(low, occlusion.reach_s_min(model, plane))
-    return _policy(model, low, limiting, frames, policy, window, overrides), low, limiting
-
-
-def _policy(model: Model, low: np.ndarray, limiting: np.ndarray, frames: np.ndarray, policy: Any,
-            window: int, overrides: Mapping[int, float] | None) -> np.ndarray:
-    """``s`` per frame under ``policy`` (see :func:`scales`) from each frame's ``s_min`` ``low``."""
-    count = len(low)
-    if isinstance(policy, str) and policy == "min":
-        s = low.copy()
-    elif isinstance(policy, str) and policy == "constant":
-        s = np.full(count, low.max())
-    elif isinstance(policy, str) and policy == "smoothed":
-        if isinstance(window, bool) or not isinstance(window, (int, np.integer)) or window < 1:
-            raise InputError(f"smoothing window must be a whole number of frames >= 1, got {window!r}")
-        half = int(window) // 2
-        padded = np.pad(low, half, mode="edge")
-        envelope = np.lib.stride_tricks.sliding_window_view(padded, 2 * half + 1).max(-1)
-        padded = np.pad(envelope, half, mode="edge")
-        s = np.maximum(np.lib.stride_tricks.sliding_window_view(padded, 2 * half + 1).mean(-1), low)
-    elif isinstance(policy, tuple) and len(policy) == 2 and policy[0] == "height":
-        from ..solve.reconstruct import scale_from_height
-        s = np.full(count, scale_from_height(model, policy[1]))
-    elif isinstance(policy, (int, float, np.floating)) and not isinstance(policy, bool):
-        s = solver.as_scale(policy, count)
-        if (s <= 0).any():
-            raise InputError(f"s must be a positive finite number, got {policy!r}")
-    else:
-        raise InputError(f"scale policy must be one of {', '.join(SCALE_POLICIES)}, "
-                         f"('height', pixels) or a number; got {policy!r}"[:300])
-    if overrides:
-        index = {int(n): f for f, n in enumerate(frames)}
-        for number, value in overrides.items():
-            if int(number) not in index:
-                raise InputError(f"s override for frame {number}: the series has no such frame")
-            f = index[int(number)]
-            s[f] = solver.as_scale(value, 1)[0]
-            if low[f] * (1 - OVERRIDE_ROUNDING) <= s[f] < low[f]:
-                s[f] = low[f]       # s_min as a UI field holds it (float32): s_min, not below it
-    below = s < low * (1 - solver.ROUNDING)
-    if below.any():
-        f = int(np.flatnonzero(below)[0])
-        seg = model.tree[int(limiting[f])]
-        raise ScaleError(f"frame {_frame_label(frames, f)}: s = {s[f]:.6g} is below s_min = {low[f]:.6g}, "
-                         f"set by segment '{seg.name}'", segment=seg.name, s_min=float(low[f]))
-    return s
 
 
 def _directions(model: Model, plane: np.ndarray, s: np.ndarray) -> np.ndarray:
@@ -381,55 +265,6 @@ def steps(model: Model, pixels: np.ndarray, frames: np.ndarray | None = None, s:
     result = yield from _solve(model, pixels, frames, swap_flags, **dict(options, s="min", s_overrides=None))
     return (yield from _perspective(model, pixels[np.searchsorted(frames, result.frames)], result, s, window,
                                     s_overrides, focal, centre, aspect))
-
-
-def _perspective(model: Model, observed: np.ndarray, ortho: Series, policy: Any, window: int,
-                 s_overrides: Mapping[int, float] | None, focal: float, centre: np.ndarray, aspect: float,
-                 ) -> Iterator[tuple[str, int, int]]:
-    """The perspective series: ``ortho``'s near ends and hidden joints (chosen in the orthographic
-    approximation), joints from the exact pinhole solver (:func:`core.solve.perspective.solve`) at
-    ``s`` from ``policy`` over the perspective ``s_min``; a frame the pinhole cannot fit with these
-    near ends keeps its orthographic pose and is flagged."""
-    count = len(ortho.frames)
-    yield "perspective", 0, count
-    # the inferred joints' pixels: the orthographic pose seen through the pinhole
-    pixels = perspective.complete(model, observed, ortho.joints, ortho.s, focal, centre, aspect)
-    soft = perspective.soft_segments(model, ortho.inferred)
-    try:
-        low = perspective.s_min(model, pixels, focal, centre, ortho.near, aspect, soft=soft)
-    except ScaleError:        # some frame has no feasible depth: those frames stay orthographic
-        low = np.array([_frame_s_min(model, pixels[f:f + 1], focal, centre, ortho.near[f:f + 1], aspect,
-                                     soft[f:f + 1], ortho.s[f]) for f in range(count)])
-    scale = _policy(model, low, ortho.limiting, ortho.frames, policy, window, s_overrides)
-    camera, ok = perspective.solve(model, pixels, focal, centre, scale, ortho.near, aspect, strict=False, soft=soft)
-    if ortho.inferred.any():   # hidden joints again, on the image perspective no longer distorts
-        pixels = occlusion.through_pinhole(model, observed, pixels, camera, ortho.near, ortho.inferred, focal,
-                                           centre, aspect, ortho.frames)
-        again, ok_again = perspective.solve(model, pixels, focal, centre, scale, ortho.near, aspect, strict=False,
-                                            soft=soft)
-        camera, ok = np.where(ok_again[:, None, None], again, camera), ok | ok_again
-    fallback = perspective.camera_frame(ortho.joints, ortho.s, focal, centre, aspect)
-    camera = np.where(ok[:, None, None], camera, fallback)
-    depth = -camera[:, model.joint_index(model.root), 2]
-    joints = perspective.camera_to_model(model, camera)
-    scale = np.where(ok, scale, ortho.s)
-    flags = list(ortho.flags) + [Flag(int(ortho.frames[f]), "camera", "no depth lets every segment reach its "
-                                      "joint's viewing ray with these near ends: solved in scaled orthography")
-                                 for f in np.flatnonzero(~ok)]
-    yield "perspective", count, count
-    return replace(ortho, joints=joints, s=scale, s_min=np.where(ok, low, ortho.s_min),
-                   flags=tuple(sorted(flags, key=lambda x: (x.frame, x.kind))), focal=focal,
-                   principal=(float(centre[0]), float(centre[1])), depth=depth)
-
-
-def _frame_s_min(model: Model, pixels: np.ndarray, focal: float, centre: np.ndarray, near: np.ndarray,
-                 aspect: float, soft: np.ndarray, fallback: float) -> float:
-    """One frame's perspective ``s_min``, or ``fallback`` when no depth is feasible (the frame
-    then stays orthographic)."""
-    try:
-        return float(perspective.s_min(model, pixels, focal, centre, near, aspect, soft=soft)[0])
-    except ScaleError:
-        return float(fallback)
 
 
 def _solve(model: Model, pixels: np.ndarray, frames: np.ndarray, swap_flags: list[Flag], s: Any,
