@@ -260,43 +260,69 @@ def _decomposed(model: Model, plane: np.ndarray, s: float, previous: np.ndarray 
     return Ranked(np.concatenate(best_rows)[order], values[order])
 
 
+#: Frames of one batch in :func:`top_choices` (bounds the factor tables held at once).
+_TOP_BATCH = 256
+
+
+def top_choices(model: Model, plane: np.ndarray, s: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Every frame's first choice of :func:`rank` (``top=1``), all frames at once:
+    ``(near (F, S), score (F,))``, ties broken as :func:`rank` breaks them (the first best)."""
+    frames, count = plane.shape[0], len(model.tree)
+    s = np.asarray(s, float)
+    near = np.empty((frames, count), dtype=bool)
+    score = np.empty(frames)
+    if count <= RANK_ENUMERATED:
+        rows = combinations(count)
+        chunk = max(1, _CHUNK_CELLS // (len(rows) * 8))
+        for start in range(0, frames, chunk):
+            stop = min(frames, start + chunk)
+            values = scores(model, plane[start:stop], s[start:stop], rows)
+            k = values.argmin(-1)
+            near[start:stop], score[start:stop] = rows[k], values[np.arange(stop - start), k]
+        return near, score
+    for start in range(0, frames, _TOP_BATCH):
+        stop = min(frames, start + _TOP_BATCH)
+        f = factor_tables(model, plane[start:stop], s[start:stop])
+        total = f.hub_only.copy()                          # (F, 2^hub), summed table by table as _decomposed does
+        picks = []
+        for table in f.tables:                             # (F, 2^hub, 2^group)
+            k = table.argmin(-1)
+            picks.append(k)
+            total = total + np.take_along_axis(table, k[..., None], -1)[..., 0]
+        h = total.argmin(-1)
+        frame = np.arange(stop - start)
+        chosen = np.ones((stop - start, count), dtype=bool)
+        chosen[:, list(f.hub)] = f.hub_rows[h]
+        for group, local, k in zip(f.groups, f.group_rows, picks):
+            chosen[:, list(group)] = local[k[frame, h]]
+        near[start:stop], score[start:stop] = chosen, total[frame, h]
+    return near, score
+
+
 def best_per_frame(model: Model, plane: np.ndarray, s: np.ndarray,
                    continuity: bool = False) -> tuple[np.ndarray, np.ndarray]:
     """The most plausible near ends of every frame: ``(near (F, S), score (F,))``.
 
-    Without ``continuity`` frames are scored independently, in vectorized
-    batches; with it each frame after the first is also scored against the
-    previous frame's chosen pose (greedy, in order).
+    Without ``continuity`` frames are scored independently, all at once
+    (:func:`top_choices`); with it each frame after the first is also scored
+    against the previous frame's chosen pose (greedy, in order).
     """
+    if not continuity:
+        return top_choices(model, plane, s)
     frames = plane.shape[0]
-    if len(model.tree) > RANK_ENUMERATED:
-        best = np.empty((frames, len(model.tree)), dtype=bool)
-        value = np.empty(frames)
-        previous = None
-        for f in range(frames):
+    best = np.empty((frames, len(model.tree)), dtype=bool)
+    value = np.empty(frames)
+    previous = None
+    rows = None if len(model.tree) > RANK_ENUMERATED else combinations(len(model.tree))
+    for f in range(frames):
+        if rows is None:
             ranked = _decomposed(model, plane[f], float(s[f]), previous, 1)
             best[f], value[f] = ranked.near[0], ranked.scores[0]
-            if continuity:
-                previous = combination_poses(model, plane[f:f + 1], s[f:f + 1], ranked.near[:1])[0, 0]
-        return best, value
-    rows = combinations(len(model.tree))
-    best = np.empty((frames, rows.shape[1]), dtype=bool)
-    value = np.empty(frames)
-    if continuity:
-        previous = None
-        for f in range(frames):
+        else:
             frame_scores = scores(model, plane[f:f + 1], s[f:f + 1], rows, previous)[0]
             k = int(np.argmin(frame_scores))
             best[f], value[f] = rows[k], frame_scores[k]
-            previous = combination_poses(model, plane[f:f + 1], s[f:f + 1], rows[k:k + 1])[0, 0]
-        return best, value
-    chunk = max(1, _CHUNK_CELLS // (len(rows) * 8))
-    for start in range(0, frames, chunk):
-        stop = min(frames, start + chunk)
-        frame_scores = scores(model, plane[start:stop], s[start:stop], rows)
-        k = frame_scores.argmin(-1)
-        best[start:stop] = rows[k]
-        value[start:stop] = frame_scores[np.arange(stop - start), k]
+        previous = combination_poses(model, plane[f:f + 1], s[f:f + 1], best[f:f + 1])[0, 0]
     return best, value
 
 

@@ -301,15 +301,16 @@ def _solve(model: Model, pixels: np.ndarray, frames: np.ndarray, swap_flags: lis
     incomplete = np.flatnonzero(np.isnan(pixels).any(axis=(1, 2)))
     completed = plane.copy()
     lost: list[int] = []
-    for i, f in enumerate(incomplete):
-        try:
-            pose, _, inferred[f], _ = occlusion.infer_ranked(model, pixels[f], scale[f], value[f], aspect,
-                                                             int(frames[f]), fixed=fixed[f])
-            completed[f] = solver.image_plane(model, solver.reproject(model, pose[None], scale[f], aspect), aspect)[0]
-        except InferenceError as error:
+    results = yield from occlusion.infer_ranked_frames(model, pixels[incomplete], scale[incomplete],
+                                                       value[incomplete], aspect, frames[incomplete],
+                                                       fixed[incomplete])
+    for f, result in zip(incomplete, results):
+        if isinstance(result, InferenceError):
             lost.append(f)
-            skipped.append(Flag(int(frames[f]), "skipped", f"{error}; frame skipped"))
-        yield "infer", i + 1, len(incomplete)
+            skipped.append(Flag(int(frames[f]), "skipped", f"{result}; frame skipped"))
+            continue
+        pose, _, inferred[f], _ = result
+        completed[f] = solver.image_plane(model, solver.reproject(model, pose[None], scale[f], aspect), aspect)[0]
     if lost:
         keep = np.setdiff1d(np.arange(len(frames)), lost)
         if not len(keep):

@@ -21,6 +21,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 from functools import lru_cache
+from typing import Generator
 
 import numpy as np
 
@@ -104,6 +105,43 @@ def infer_ranked(model: Model, pixels: np.ndarray, s: float, near: np.ndarray, a
     start = ranked.near[0] if fixed is None else np.where(fixed, near, ranked.near[0])
     pose, near_f, _ = infer_frame(model, pixels, s, start, aspect, frame)
     return pose, near_f, inferred, float(ranked.scores[0])
+
+
+Inferred = tuple[np.ndarray, np.ndarray, np.ndarray, float]
+
+
+def infer_ranked_frames(model: Model, pixels: np.ndarray, s: np.ndarray, near: np.ndarray,
+                        aspect: float, frames: np.ndarray, fixed: np.ndarray | None = None
+                        ) -> Generator[tuple[str, int, int], None, list[Inferred | InferenceError]]:
+    """:func:`infer_ranked` on every frame of ``pixels`` ``(F, n, 2)`` (scales ``s``, near ends and
+    ``fixed`` ``(F, S)``, frame numbers ``frames``), with the ranking between the two inferences done
+    for all frames at once.  Yields ``("infer", done, total)`` per frame and inference; returns, per
+    frame, :func:`infer_ranked`'s result or the :class:`InferenceError` that frame raised."""
+    count = len(pixels)
+    out: list[Inferred | InferenceError] = [InferenceError("not inferred")] * count
+    first: dict[int, tuple[np.ndarray, np.ndarray]] = {}
+    for f in range(count):
+        try:
+            pose, _, inferred = infer_frame(model, pixels[f], float(s[f]), near[f], aspect, int(frames[f]))
+            first[f] = pose, inferred
+        except InferenceError as error:
+            out[f] = error
+        yield "infer", f + 1, 2 * count
+    done = sorted(first)
+    if done:
+        poses = np.stack([first[f][0] for f in done])
+        scale = np.asarray(s, float)[done]
+        seen = solver.image_plane(model, solver.reproject(model, poses, scale, aspect), aspect)
+        ranked, score = ranking.top_choices(model, seen, scale)
+    for i, f in enumerate(done):
+        start = ranked[i] if fixed is None else np.where(fixed[f], near[f], ranked[i])
+        try:
+            pose, near_f, _ = infer_frame(model, pixels[f], float(s[f]), start, aspect, int(frames[f]))
+            out[f] = pose, near_f, first[f][1], float(score[i])
+        except InferenceError as error:
+            out[f] = error
+        yield "infer", count + i + 1, 2 * count
+    return out
 
 
 def _plan(model: Model, topo: _Topology, missing: np.ndarray, where: str) -> tuple[list[int], list[int]]:

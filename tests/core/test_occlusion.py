@@ -75,6 +75,41 @@ def test_one_hidden_joint_is_inferred_keeping_lengths_and_seen_pixels(truth: Tru
     assert r.joints[0, m.joint_index(m.root), 2] == pytest.approx(0.0, abs=1e-12)
 
 
+@SOME
+@given(seed=st.integers(0, 2**32 - 1), hidden=st.lists(st.sampled_from(MIDDLE + ENDS + ("left_hip",)),
+                                                       min_size=3, max_size=6))
+def test_frames_inferred_together_are_each_frame_inferred_alone(seed, hidden):
+    # one hidden joint per frame (a hip: an InferenceError kept for its frame), some segments fixed
+    rng = np.random.default_rng(seed)
+    truths_ = [make_truth(HUMAN, random_pose(HUMAN, rng), 5.0) for _ in hidden]
+    pixels = np.stack([t.pixels for t in truths_])
+    for f, name in enumerate(hidden):
+        pixels[f, HUMAN.observed.index(name)] = np.nan
+    s = np.array([5.0 * rng.uniform(1.0, 1.3) for _ in hidden])
+    near = rng.random((len(hidden), len(HUMAN.tree))) < 0.5
+    fixed = rng.random(near.shape) < 0.3
+    frames = np.arange(len(hidden)) + 10
+    run = occlusion.infer_ranked_frames(HUMAN, pixels, s, near, 1.0, frames, fixed)
+    progress = []
+    while True:
+        try:
+            progress.append(next(run))
+        except StopIteration as stop:
+            results = stop.value
+            break
+    assert progress[-1][0] == "infer" and progress[-1][1] <= progress[-1][2] == 2 * len(hidden)
+    for f, got in enumerate(results):
+        try:
+            want = occlusion.infer_ranked(HUMAN, pixels[f], s[f], near[f], 1.0, int(frames[f]), fixed=fixed[f])
+        except InferenceError as error:
+            assert isinstance(got, InferenceError) and str(got) == str(error)
+            continue
+        np.testing.assert_allclose(got[0], want[0], rtol=0, atol=1e-9)
+        np.testing.assert_array_equal(got[1], want[1])
+        np.testing.assert_array_equal(got[2], want[2])
+        assert got[3] == pytest.approx(want[3], rel=1e-9, abs=1e-12)
+
+
 @pytest.mark.parametrize("missing", ["left_hip", "right_hip", "left_shoulder", "right_shoulder"])
 def test_hidden_root_defining_joint_raises_inference_error(missing):
     rng = np.random.default_rng(2)

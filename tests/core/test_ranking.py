@@ -97,3 +97,25 @@ def test_too_many_segments_to_enumerate():
         family.family(m, plane)             # the family is every one of the 2^17 rows
     with pytest.raises(InputError, match="top"):
         ranking.rank(HUMAN, good_pixels()[1].plane, 5.0, top=0)
+
+
+@FEW
+@given(name=st.sampled_from(["taylor_human", "body25", "coco17", "mediapipe_pose", "hand21", "quadruped"]),
+       seed=st.integers(0, 2**32 - 1), frames=st.integers(1, 7))
+def test_top_choices_are_every_frames_first_ranked_choice(name, seed, frames):
+    from core import load_model
+    m = load_model(name)
+    rng = np.random.default_rng(seed)
+    plane = np.stack([solver.image_plane(m, make_truth(m, random_pose(m, rng), 1.0).pixels[None])[0]
+                      for _ in range(frames)])
+    s = solver.s_min(m, plane)[0] * rng.uniform(1.0, 1.6, frames)
+    near, score = ranking.top_choices(m, plane, s)
+    assert near.shape == (frames, len(m.tree)) and near.dtype == bool and score.shape == (frames,)
+    for f in range(frames):
+        one = ranking.rank(m, plane[f], s[f], top=1)
+        np.testing.assert_array_equal(near[f], one.near[0])
+        assert score[f] == pytest.approx(one.scores[0], rel=1e-9, abs=1e-9)
+    # the frame-by-frame best of best_per_frame is the same
+    best, value = ranking.best_per_frame(m, plane, s)
+    np.testing.assert_array_equal(best, near)
+    np.testing.assert_array_equal(value, score)
