@@ -159,6 +159,17 @@ def test_the_cycle_finder_finds_a_lazy_cycle(tmp_path):
     assert _cycles(graph) == [["a", "b", "c"]]
 
 
+#: No shipped module much over 400 lines (#10): one topic each, readable at a sitting.
+MAX_MODULE_LINES = 420
+
+
+def test_no_shipped_module_is_much_over_400_lines():
+    sizes = {str(p.relative_to(ROOT)): len(p.read_text(encoding="utf-8").splitlines())
+             for p in _extension_sources()}
+    assert len(sizes) > 50 and max(sizes.values()) > 200  # the project's own modules were read
+    assert {name: n for name, n in sizes.items() if n > MAX_MODULE_LINES} == {}
+
+
 def test_core_never_imports_the_benchmarks_or_the_extension():
     offenders = {str(p.relative_to(ROOT)): sorted(_imports(p) & {"bench", "bridge", "operators", "panels"})
                  for p in (ROOT / "core").rglob("*.py")}
