@@ -67,15 +67,28 @@ bpy.data.images.remove(image)
 
 cli = harness.submodule("cli")
 text = io.StringIO()
+stages: dict[str, list[float]] = {}   # stage -> [first report, last report] (seconds from the start)
+
+
+def progress(stage: str, done: int, total: int) -> None:
+    now = time.perf_counter() - started
+    stages.setdefault(stage, [now, now])[1] = now
+
+
 started = time.perf_counter()
 with contextlib.redirect_stdout(text), contextlib.redirect_stderr(text):
     code = cli.main(["batch", "--photos", movie, "--model", "body25", "--fps", "30", "--quiet",
-                     "--out", os.path.join(work, "walk.blend")])
+                     "--out", os.path.join(work, "walk.blend")], progress=progress)
 whole = time.perf_counter() - started
 print(f"Blender {bpy.app.version_string}: a {frames}-frame 480 x 480 H.264 movie (made in {made:.1f} s)")
 print(f"  decoding every frame with the sequencer: {decoded:.1f} s ({1000 * decoded / frames:.1f} ms per frame)")
 print(f"  batch --photos MOVIE (decode, track, solve, key, save): exit {code} in {whole:.1f} s "
       f"({frames / whole:.1f} frames/s; target <= 60 s for 1,000 frames)")
+previous = 0.0
+for stage, (first, last) in stages.items():   # each stage from the end of the one before
+    print(f"    {stage:<10} {last - previous:5.1f} s (reports {first:5.1f}-{last:5.1f} s)")
+    previous = last
+print(f"    {'the rest':<10} {whole - previous:5.1f} s (after the last report: saving)")
 for line in text.getvalue().splitlines():
     if line.startswith("photo_pose: done") or line.startswith("photo_pose: detected"):
         print("  " + line)
