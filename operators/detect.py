@@ -11,6 +11,7 @@ from ..bridge import detection, figure, series, single
 from ..bridge import photo as photo_io
 from ..core.detect import blazepose, keypoints as detected, tracking
 from ..core.errors import InputError, PhotoPoseError
+from ..core.series.progress import run
 from .common import TimedSteps, figure_ready, reports_errors
 from .place import end_photo_tool, pixel_under_mouse, start_photo_tool
 
@@ -47,12 +48,7 @@ class PHOTOPOSE_OT_detect_joints(TimedSteps, bpy.types.Operator):
     def execute(self, context):
         fig = figure.active(context.scene)
         if self.scope == "SERIES":
-            gen = self._series_steps(context, fig)
-            try:
-                while True:
-                    next(gen)
-            except StopIteration as stop:
-                return self._finish_series(context, fig, *stop.value)
+            return self._finish_series(context, fig, *run(self._series_steps(context, fig)))
         return self._photo(context, fig)
 
     def _photo(self, context, fig):
